@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import sys
 import time
 from pathlib import Path
@@ -58,6 +59,61 @@ def _parse_params(items: list[str]) -> dict:
             except ValueError:
                 params[key] = value
     return params
+
+
+def parse_levels(text: str | None, option: str = "--levels") -> list[int] | None:
+    """Comma-separated non-negative integers (None: each case's own levels)."""
+    if text is None:
+        return None
+    items = _split(text)
+    if not items:
+        raise UsageError(f"{option} {text!r} names no level; give comma-separated integers ≥ 0, "
+                         "e.g. 0,1,2")
+    try:
+        levels = [int(item) for item in items]
+    except ValueError:
+        raise UsageError(f"{option} expects comma-separated integers, got {text!r}") from None
+    negative = [level for level in levels if level < 0]
+    if negative:
+        raise UsageError(f"{option} must be non-negative integers, got {negative[0]} in {text!r}")
+    return levels
+
+
+def check_problems_build(case_names: list[str], levels: list[int] | None, params: dict,
+                         case_files: list[str]) -> None:
+    """Build each selected case once (at its coarsest level) and each case file, before any
+    solve: an invalid case file or parameter is a usage error reported once, not a failure
+    of every adapter.
+    """
+    import cases
+
+    for name in case_names:
+        level = min(levels if levels is not None else cases.CASES[name].levels or (0,))
+        try:
+            cases.build(name, level, **params)
+        except Exception as error:  # a builder handed a wrong parameter type raises anything
+            raise UsageError(f"case {name} (level {level}"
+                             + (f", --param {_format_params(params)}" if params else "")
+                             + f"): {_input_error(error)}") from None
+    for path in case_files:
+        try:
+            cases.load_case(path)
+        except Exception as error:
+            raise UsageError(f"--case-file {path}: {_input_error(error)}") from None
+
+
+def _input_error(error: Exception) -> str:
+    """An input error's own message; any other exception also names its type."""
+    from cases import CaseError
+    from femcheck.validation import ProblemError
+
+    if isinstance(error, (CaseError, ProblemError)):
+        return str(error)
+    return f"{type(error).__name__}: {error}"
+
+
+def _format_params(params: dict) -> str:
+    return " ".join(f"{key}={value}" for key, value in params.items())
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -129,12 +185,21 @@ def command_run(args: argparse.Namespace) -> int:
     case_names = _split(args.cases)
     if case_names is None:
         case_names = [] if args.case_file else [name for name, info in cases.CASES.items() if info.levels]
+    elif not case_names:
+        raise UsageError(f"--cases {args.cases!r} names no case; valid: {', '.join(cases.CASES)}")
     unknown = [c for c in case_names if c not in cases.CASES]
     if unknown:
         raise UsageError(f"unknown case(s) {', '.join(unknown)}; valid: {', '.join(cases.CASES)}")
+    from_file = [c for c in case_names if cases.CASES[c].required]
+    if from_file:
+        needs = "; ".join(f"{c} needs {', '.join(cases.CASES[c].required)}" for c in from_file)
+        hint = " (give the file with --case-file FILE)" if "mesh_file" in from_file else ""
+        raise UsageError(f"case(s) {', '.join(from_file)} cannot run from --cases alone: {needs}{hint}")
     for path in args.case_file:
         if not Path(path).is_file():
             raise UsageError(f"--case-file {path}: no such file")
+    if len({Path(path).resolve() for path in args.case_file}) < len(args.case_file):
+        raise UsageError(f"--case-file: a file is given twice in {args.case_file}")
     adapter_names = _split(args.adapters) or list(ADAPTERS)
     unknown = [a for a in adapter_names if a not in ADAPTERS and ":" not in a]
     if unknown:
@@ -143,28 +208,25 @@ def command_run(args: argparse.Namespace) -> int:
     if "reference" not in adapter_names:
         print("femcheck: note: without the reference adapter there is no oracle to compare with",
               file=sys.stderr)
-    try:
-        levels = None if args.levels is None else [int(level) for level in _split(args.levels)]
-    except ValueError:
-        raise UsageError(f"--levels expects comma-separated integers, got {args.levels!r}") from None
-    if levels is not None and any(level < 0 for level in levels):
-        raise UsageError("--levels must be non-negative")
+    levels = parse_levels(args.levels)
     if args.fit_levels is not None and args.fit_levels < 2:
         raise UsageError("--fit-levels needs at least 2 levels to fit a slope")
     if args.ranks < 1:
         raise UsageError("--ranks must be at least 1")
-    if args.timeout <= 0:
-        raise UsageError("--timeout must be positive")
+    if not (math.isfinite(args.timeout) and args.timeout > 0):
+        raise UsageError(f"--timeout must be a finite number of seconds > 0, got {args.timeout!r}")
     if args.solver not in (None, "direct", "iterative", "auto"):
         raise UsageError(f"--solver must be direct, iterative or auto, got {args.solver!r}")
     options = {name: {"solver": args.solver} for name in adapter_names} if args.solver else {}
+    params = _parse_params(args.param)
+    check_problems_build(case_names, levels, params, args.case_file)
     report_dir = args.report_dir or Path("reports") / time.strftime("%Y%m%d-%H%M%S")
     result, index = run_suite(
         case_names=case_names,
         case_files=[Path(p) for p in args.case_file],
         adapter_names=adapter_names,
         levels=levels,
-        params=_parse_params(args.param),
+        params=params,
         options=options,
         n_ranks=args.ranks,
         timeout=args.timeout,
@@ -181,7 +243,7 @@ def command_run(args: argparse.Namespace) -> int:
     failed = result.failures
     print(f"\nfemcheck: {verdict_line(result)}\nreport: {index.parent / 'index.html'}")
     for check in failed:
-        print(f"  FAILED {check['name']}: {check['message']}")
+        print(f"  {check['name']}: {check['message']}")
     return EXIT_PASS if not failed else EXIT_FAIL
 
 

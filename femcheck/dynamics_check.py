@@ -21,6 +21,7 @@ Every framework assembles its own K, M (consistent and lumped), C and f
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -371,8 +372,8 @@ def frequency_table(levels: tuple[int, ...] = (0, 1, 2, 3),
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``femcheck dynamics``."""
-    parser.add_argument("--levels", type=int, nargs="+", default=[0, 1, 2, 3],
-                        help="slender-cantilever levels of the frequency table")
+    parser.add_argument("--levels", default="0,1,2,3",
+                        help="comma-separated slender-cantilever levels of the frequency table")
     parser.add_argument("--report-dir", type=Path,
                         help="report folder (default: reports/dynamics-<timestamp>)")
 
@@ -382,15 +383,17 @@ def run(args: argparse.Namespace) -> int:
 
     Exit status 1 when a trajectory or a frequency disagrees beyond its tolerance.
     """
+    from femcheck.cli import parse_levels
     from femcheck.report import markdown_table
 
+    levels = tuple(parse_levels(args.levels))  # a usage error before anything is computed
     frameworks = available_frameworks()
     missing = sorted(set(FRAMEWORKS) - set(frameworks))
     matrices = pd.concat([matrix_comparison(scene.problem, scene.damping or (20.0, 0.35),
                                             frameworks[1:])
                           for scene in (factory() for factory in SCENES.values())])
     trajectories = trajectory_comparison(frameworks=frameworks)
-    frequencies_ = frequency_table(tuple(args.levels), frameworks)
+    frequencies_ = frequency_table(levels, frameworks)
     disagreements = int((~trajectories["agrees"]).sum() + (~frequencies_["agrees"]).sum())
     verdict = ("PASS: every framework agrees with the oracle" if not disagreements
                else f"FAIL: {disagreements} comparisons beyond their tolerance")
@@ -419,10 +422,9 @@ def run(args: argparse.Namespace) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m femcheck.dynamics_check``: the same as ``femcheck dynamics``."""
-    parser = argparse.ArgumentParser(prog="python -m femcheck.dynamics_check",
-                                     description=__doc__.splitlines()[0])
-    add_arguments(parser)
-    return run(parser.parse_args(argv))
+    from femcheck.cli import main as femcheck_main
+
+    return femcheck_main(["dynamics", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

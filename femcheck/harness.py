@@ -7,6 +7,7 @@ checks (with the per-case check declarations in cases/checks.py) and report.
 
 from __future__ import annotations
 
+import re
 import sys
 import time
 from pathlib import Path
@@ -112,6 +113,17 @@ def diagnose_differences(runs: list[CaseLevel], rows: list[dict], checks: list[d
             by_key[(run.case, run.level, name)]["diagnosis"] = found.summary
 
 
+def case_file_baseline_roots(selection: Selection) -> dict[str, tuple[Path, str]]:
+    """A case file's baselines live beside it, in ``<its folder>/baselines/<file name>.json``
+    (``plate.toml.json``): they belong to the user's benchmark, not to femcheck's own
+    ``baselines/``, and a file name is unique in its folder whatever else the run holds."""
+    from femcheck.runner import case_file_labels
+
+    return {label: (Path(path).resolve().parent / "baselines",
+                    re.sub(r"[^A-Za-z0-9_.-]", "_", Path(path).name).lstrip("._-") or "case")
+            for label, path in zip(case_file_labels(selection.case_files), selection.case_files)}
+
+
 class Progress:
     """A progress bar on a terminal, one line per finished run otherwise."""
 
@@ -168,7 +180,8 @@ def run_suite(
     runs = solve_all(selection, cache, progress)
     rows = [row for run in runs for row in analyse_run(run, cache)]
     convergence = convergence_studies(rows, fit_levels)
-    checks = evaluate_checks(runs, rows, convergence, baseline_dir or DEFAULT_BASELINE_DIR, update_baselines)
+    checks = evaluate_checks(runs, rows, convergence, baseline_dir or DEFAULT_BASELINE_DIR, update_baselines,
+                             None if baseline_dir else case_file_baseline_roots(selection))
     diagnose_differences(runs, rows, checks)
     env = environment.machine() | {f"version {k}": v for k, v in environment.library_versions().items()}
     result = RunResult(selection, runs, rows, convergence, checks, env, time.perf_counter() - started)

@@ -10,6 +10,7 @@ the rest of the run.
 
 from __future__ import annotations
 
+import re
 import time
 import traceback
 from dataclasses import dataclass, field
@@ -88,8 +89,25 @@ def planned_runs(selection: Selection) -> list[tuple[str, int, dict]]:
     for case in selection.cases:
         levels = selection.levels if selection.levels is not None else cases.CASES[case].levels
         planned += [(case, level, problem_spec(case, level, selection.params)) for level in levels]
-    planned += [(Path(path).stem, 0, file_spec(path)) for path in selection.case_files]
+    planned += [(label, 0, file_spec(path))
+                for label, path in zip(case_file_labels(selection.case_files), selection.case_files)]
     return planned
+
+
+def case_file_labels(paths: list[str]) -> list[str]:
+    """One label per case file: its stem, prefixed by as many parent folder names as it takes
+    to tell files of the same name apart (``a-plate``, ``b-plate``), so that no two case
+    files share nodal output or baselines. Characters unfit for a file name become ``_``.
+    """
+    resolved = [Path(path).resolve() for path in paths]
+    for depth in range(max((len(path.parts) for path in resolved), default=1)):
+        labels = ["-".join([*path.parent.parts[len(path.parent.parts) - depth:], path.stem])
+                  if depth else path.stem for path in resolved]
+        labels = [re.sub(r"[^A-Za-z0-9_.-]", "_", label.lstrip("/")).lstrip("._-") or "case"
+                  for label in labels]
+        if len(set(labels)) == len(labels):
+            return labels
+    raise ValueError(f"case files given twice: {[str(path) for path in resolved]}")
 
 
 def solve_all(

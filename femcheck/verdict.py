@@ -64,7 +64,7 @@ def _status_checks(rows: list[dict]) -> list[dict]:
     for row in rows:
         if row["status"] in ("failed", "timeout"):
             name = f"{row['case']}/L{row['level']}/{row['adapter']}/run"
-            message = f"FAILED {name}: {row['status']}: {row['reason']}"
+            message = f"FAILED run: {row['status']}: {row['reason']}"
             records.append({"name": name, "case": row["case"], "level": row["level"], "adapter": row["adapter"],
                             "quantity": "run", "source": "run", "expected": None, "obtained": None,
                             "difference": None, "tolerance": None, "atol": None, "rtol": None,
@@ -120,8 +120,11 @@ def _order(group: pd.DataFrame, quantity: str, finest: int | None) -> float | No
     return observed_order(group["h"][usable].to_numpy(float), errors[usable].to_numpy(float), finest)
 
 
-def _baseline_checks(frame: pd.DataFrame, root: Path, update: bool) -> list[dict]:
-    """Energies and probes against baselines/<case>.json, one check per stored value.
+def _baseline_checks(frame: pd.DataFrame, root: Path, update: bool,
+                     roots: dict[str, tuple[Path, str]] | None = None) -> list[dict]:
+    """Energies and probes against <root>/<case>.json, one check per stored value
+    (``roots`` gives a case label its own folder and file name: a case file's baselines
+    live beside it). An unreadable baseline file is one failed check naming it.
 
     Tolerances are relative (1e-8); a probe also gets an absolute floor of 1e-8 × the
     largest nodal displacement of its own solution, so a probe that is zero by symmetry
@@ -134,6 +137,7 @@ def _baseline_checks(frame: pd.DataFrame, root: Path, update: bool) -> list[dict
     ok = frame[frame["status"] == "ok"]
     for case, group in ok.groupby("case", sort=False):
         probes = [c for c in group.columns if c.startswith("probe:") and c.count(":") == 1]
+        folder, name = (roots or {}).get(case, (root, case))
         for row in group.to_dict("records"):
             # the solver is part of the key: a different solver is a different baseline
             key = f"{row['adapter']}:{row['solver']}"
@@ -142,15 +146,31 @@ def _baseline_checks(frame: pd.DataFrame, root: Path, update: bool) -> list[dict
             floor = base.rtol * float(row.get("max_displacement") or 0.0)
             overrides = {q: Tolerance(floor, base.rtol, f"{base.reason}; absolute floor 1e-8 × max |u| "
                                       f"= {floor:.2g} for a nodal value") for q in probes}
-            for result in compare_to_baseline(case, {str(row["level"]): {key: values}}, root,
-                                              update=update, overrides=overrides):
+            try:
+                results = compare_to_baseline(name, {str(row["level"]): {key: values}}, folder,
+                                              update=update, overrides=overrides)
+            except (OSError, ValueError) as error:  # corrupt or unwritable baseline file
+                records.append(_unreadable_baseline(case, int(row["level"]), key, error))
+                continue
+            for result in results:
                 records.append(_record(result, result.check.quantity, case, int(row["level"]), key))
     return records
 
 
+def _unreadable_baseline(case: str, level: int, adapter: str, error: Exception) -> dict:
+    name = f"{case}/L{level}/{adapter}/baseline"
+    return {"name": name, "case": case, "level": level, "adapter": adapter,
+            "quantity": "baseline", "source": "baseline", "expected": None, "obtained": None,
+            "difference": None, "tolerance": None, "atol": None, "rtol": None,
+            "passed": False, "status": "failed", "reason": "a baseline must be readable",
+            "message": f"FAILED baseline: {type(error).__name__}: {error}"}
+
+
 def evaluate_checks(runs, rows: list[dict], convergence: list[dict], baseline_dir: Path,
-                    update_baselines: bool) -> list[dict]:
-    """All check records of a run (see the module docstring)."""
+                    update_baselines: bool,
+                    baseline_roots: dict[str, tuple[Path, str]] | None = None) -> list[dict]:
+    """All check records of a run (see the module docstring); ``baseline_roots`` maps a case
+    label to its own baseline folder and file name (default: ``baseline_dir``, the label)."""
     frame = pd.DataFrame(rows)
     if frame.empty:
         return []
@@ -158,7 +178,7 @@ def evaluate_checks(runs, rows: list[dict], convergence: list[dict], baseline_di
         *_status_checks(rows),
         *_oracle_checks(rows, {(run.case, run.level): run.problem for run in runs}),
         *_declared_checks(frame),
-        *_baseline_checks(frame, Path(baseline_dir), update_baselines),
+        *_baseline_checks(frame, Path(baseline_dir), update_baselines, baseline_roots),
     ]
 
 
