@@ -138,8 +138,8 @@ def selection_from_args(args: argparse.Namespace) -> tuple[BenchSelection, list[
         raise UsageError(f"--repeats must be at least 1, got {args.repeats}")
     if args.ranks < 1:
         raise UsageError(f"--ranks must be at least 1, got {args.ranks}")
-    if not args.timeout > 0:
-        raise UsageError(f"--timeout must be positive, got {args.timeout}")
+    if not (math.isfinite(args.timeout) and args.timeout > 0):
+        raise UsageError(f"--timeout must be a finite number of seconds > 0, got {args.timeout}")
     if args.fit_levels == 1 or args.fit_levels < 0:
         raise UsageError(f"--fit-levels must be 0 (all) or at least 2, got {args.fit_levels}")
     targets = _numbers(args.targets, "--targets", float)
