@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import functools
 import importlib
+import importlib.metadata
 import os
 import subprocess
 import sys
@@ -34,6 +35,10 @@ class Adapter(ABC):
     #: specific solver names this adapter understands (also listed in capabilities)
     direct_solvers: tuple[str, ...] = ()
     iterative_solvers: tuple[str, ...] = ()
+    #: installed distributions (pip names) whose code shapes this adapter's results: the
+    #: framework and the numerical libraries under it. Their versions are in the result
+    #: cache key, so a framework upgrade re-solves instead of serving the old answer.
+    distributions: tuple[str, ...] = ("numpy", "scipy")
 
     @abstractmethod
     def available(self) -> tuple[bool, str]:
@@ -42,6 +47,10 @@ class Adapter(ABC):
     @abstractmethod
     def solve(self, problem: Problem, options: dict) -> Solution:
         """Solve ``problem``; the Solution's displacement is in the Problem's node order."""
+
+    def framework_versions(self) -> dict[str, str]:
+        """Version of each declared distribution, from its metadata (cheap: nothing imported)."""
+        return {name: distribution_version(name) for name in self.distributions}
 
     def can_solve(self, problem: Problem) -> tuple[bool, str]:
         """(True, "") or (False, the capabilities this adapter lacks for ``problem``)."""
@@ -100,6 +109,14 @@ def module_available(module: str, framework: str, timeout: float = 120.0) -> tup
         lines = (child.stderr.strip().splitlines() or [f"exit status {child.returncode}"])
         return False, f"{framework} not importable: {lines[-1]}"
     return True, ""
+
+
+def distribution_version(name: str) -> str:
+    """The installed version of distribution ``name``, or "not installed"."""
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return "not installed"
 
 
 def library_versions(*modules: str) -> dict[str, str]:

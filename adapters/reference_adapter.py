@@ -14,6 +14,7 @@ class ReferenceAdapter(Adapter):
     name = "reference"
     direct_solvers = ("superlu",)
     iterative_solvers = ("cg+pyamg-sa",)
+    distributions = ("numpy", "scipy", "pyamg")
     capabilities = frozenset({
         "dim1", "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
         "point_load", "nonzero_dirichlet", "consistent_mass", *direct_solvers, *iterative_solvers,

@@ -169,6 +169,7 @@ class SkfemAdapter(Adapter):
     name = "skfem"
     direct_solvers = ("superlu",)
     iterative_solvers = ("cg+pyamg-sa",)
+    distributions = ("scikit-fem", "numpy", "scipy", "pyamg")
     capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
         "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,

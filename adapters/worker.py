@@ -3,7 +3,8 @@
 The job names the adapter, the Problem factory ("module:function" + args/kwargs), the
 options and the output path. Whatever happens, rank 0 tries to write a Solution: an
 exception becomes status "failed" (unavailable framework or missing capability:
-"skipped") with the reason. An exception on another rank aborts the MPI job, so the parent
+"skipped") with the reason. Its ``extra["code_manifest"]`` lists the sha256 of every
+non-installed source file the child imported, which the result cache re-checks. An exception on another rank aborts the MPI job, so the parent
 sees a crash instead of a hang.
 """
 
@@ -14,6 +15,7 @@ import json
 import sys
 import traceback
 
+from femcheck.cache import imported_sources
 from femcheck.problem import build_problem
 from femcheck.solution import failed, save_solution
 
@@ -50,6 +52,8 @@ def main(argv: list[str]) -> int:
     rank = comm.rank if comm is not None else 0
     solution = run_job(job)
     if rank == 0:
+        # after solving, so every module the solve imported lazily is listed (femcheck.cache)
+        solution.extra["code_manifest"] = imported_sources()
         save_solution(job["out"], solution)
     if comm is not None and comm.size > 1 and solution.status == "failed":
         comm.Abort(1)  # the other ranks may be waiting in a collective call for ever

@@ -1,87 +1,329 @@
-"""The result cache: no rerun of an unchanged result.
+"""The result cache: a stored result is served only while everything that made it is unchanged.
 
-A Solution is stored under a key made of everything that determines it: the adapter, the
-problem spec, the options, the number of ranks, and a hash of the source code of the
-packages that produce Solutions (femcheck's contracts, reference/, cases/, adapters/).
-Changing any of them changes the key, so a stale result is never reused.
+A Solution is a deterministic function of what the solver receives and of the code and
+libraries that solve it. Each of these is either in the key or verified on lookup:
+
+- the key (``solve_key``) hashes the *built* Problem's content (``problem_digest``: every
+  array by dtype, shape and bytes; material, conditions, loads, probes, compute, params),
+  not its spec or a file path, so an edited case file or a replaced mesh file is a new
+  key; plus the adapter name, its options, the number of ranks, the Python version and the
+  versions of the distributions the adapter declares (``Adapter.framework_versions``);
+- code: the isolated child lists the sha256 of every source file it imported from outside
+  the Python installation and site-/dist-packages (``imported_sources``: the project's
+  packages, a user's adapter or case module). The entry keeps that manifest and a lookup
+  re-hashes the files: any difference is a miss. Third-party code is covered by its
+  version in the key;
+- an entry is verified on load: it must name the requested key and Problem digest, and its
+  displacement must have the Problem's shape and the digest stored with it.
+
+Derived values (error norms) are stored under their own key (``norms_key``: the solution
+key, the displacement, the exact solution sampled on the mesh and the source of the norm
+code) with a digest of the record; a mismatch recomputes them. Writes are atomic per
+process (``atomic_write``). A cache that cannot be written is a warning, never a failure.
 """
 
 from __future__ import annotations
 
 import hashlib
+import inspect
 import json
-from functools import lru_cache
+import platform
+import site
+import sys
+import sysconfig
+import warnings
+from dataclasses import fields, is_dataclass, replace
 from pathlib import Path
 
-from femcheck.solution import Solution, load_solution, save_solution
+import numpy as np
+
+from femcheck.problem import ExactSolution, Problem
+from femcheck.solution import Solution, atomic_write, load_solution, save_solution
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CACHE_DIR = PROJECT_ROOT / ".cache" / "results"
 
-# The code a Solution depends on; the harness's analysis and reports are not in it, so
-# editing a report does not invalidate the cached solves.
-_SOLUTION_SOURCES = ("femcheck/problem.py", "femcheck/solution.py", "reference", "cases", "adapters")
+# The code the error norms are computed by (reference.errors and what it uses).
+_NORM_SOURCES = ("reference", "femcheck/problem.py")
 
 
-@lru_cache(maxsize=1)
-def source_hash() -> str:
-    """sha256 over the sources that determine a Solution."""
+class CacheWarning(UserWarning):
+    """The cache could not be written; results are kept, only not cached."""
+
+
+# ---------------------------------------------------------------- content hashing
+
+
+def _feed(digest, value) -> None:
+    """Add ``value`` to ``digest`` unambiguously (type tags, lengths and field names)."""
+    if isinstance(value, np.ndarray):
+        array = np.ascontiguousarray(value)
+        digest.update(f"ndarray{array.dtype.str}{array.shape}".encode())
+        digest.update(array.view(np.uint8).reshape(-1) if array.size else b"")
+    elif isinstance(value, ExactSolution):
+        digest.update(b"exact")  # the harness's, never a solver's input: see norms_key
+    elif is_dataclass(value) and not isinstance(value, type):
+        digest.update(f"{type(value).__name__}{{".encode())
+        for item in fields(value):
+            digest.update(item.name.encode() + b"=")
+            _feed(digest, getattr(value, item.name))
+        digest.update(b"}")
+    elif isinstance(value, dict):
+        digest.update(f"dict{len(value)}{{".encode())
+        for key in sorted(value, key=str):
+            _feed(digest, str(key))
+            _feed(digest, value[key])
+        digest.update(b"}")
+    elif isinstance(value, (list, tuple)):
+        digest.update(f"{type(value).__name__}{len(value)}(".encode())
+        for item in value:
+            _feed(digest, item)
+        digest.update(b")")
+    elif isinstance(value, (float, np.floating)):
+        digest.update(f"float:{float(value).hex()};".encode())  # hex: exact, and -0.0 ≠ 0.0
+    elif value is None or isinstance(value, (bool, int, str, np.bool_, np.integer, np.str_, Path)):
+        text = str(value)
+        digest.update(f"{type(value).__name__}{len(text)}:{text};".encode())
+    else:
+        # an unknown kind of value must not be silently left out of a cache key
+        raise TypeError(f"cannot hash a {type(value).__name__} into a cache key: {value!r:.80}")
+
+
+def content_digest(*values) -> str:
+    """sha256 of plain data: arrays, numbers, strings, dicts, sequences, dataclasses."""
     digest = hashlib.sha256()
-    for entry in _SOLUTION_SOURCES:
-        path = PROJECT_ROOT / entry
-        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
-        for file in files:
-            digest.update(str(file.relative_to(PROJECT_ROOT)).encode())
-            digest.update(file.read_bytes())
+    for value in values:
+        _feed(digest, value)
     return digest.hexdigest()
 
 
-def result_key(adapter: str, spec: dict, options: dict, n_ranks: int) -> str:
-    """The cache key of one (adapter, problem, options) run."""
-    payload = json.dumps(
-        {"adapter": adapter, "spec": spec, "options": options, "ranks": n_ranks, "code": source_hash()},
-        sort_keys=True,
-        default=str,
-    )
-    return hashlib.sha256(payload.encode()).hexdigest()[:32]
+_last_problem: tuple[Problem | None, str] = (None, "")
+
+
+def problem_digest(problem: Problem) -> str:
+    """The content digest of a built Problem (remembered for the last Problem hashed).
+
+    Every adapter of one case level asks for the same Problem object; the harness never
+    changes a Problem's arrays after building it, so the identity memo is safe.
+    """
+    global _last_problem
+    if _last_problem[0] is not problem:
+        _last_problem = (problem, content_digest(problem))
+    return _last_problem[1]
+
+
+def solve_key(adapter: str, problem: Problem, options: dict, n_ranks: int, versions: dict[str, str]) -> str:
+    """The cache key of one solve: what the solver receives, how, and which libraries."""
+    return content_digest({
+        "adapter": adapter, "problem": problem_digest(problem), "options": options,
+        "ranks": n_ranks, "python": platform.python_version(), "versions": versions,
+    })[:32]
+
+
+# ---------------------------------------------------------------- code manifests
+
+
+def file_sha256(path: str | Path) -> str:
+    """sha256 of a file's bytes ("missing" when it cannot be read)."""
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return "missing"
+
+
+def _installed_roots() -> tuple[Path, ...]:
+    """Folders of the Python installation and its installed packages."""
+    paths = sysconfig.get_paths()
+    roots = [paths[name] for name in ("stdlib", "platstdlib", "purelib", "platlib") if name in paths]
+    roots += site.getsitepackages() + [site.getusersitepackages()]
+    return tuple(Path(root).resolve() for root in roots)
+
+
+def _is_installed(path: Path, roots: tuple[Path, ...]) -> bool:
+    return ({"site-packages", "dist-packages"} & set(path.parts)) != set() or any(
+        path.is_relative_to(root) for root in roots)
+
+
+def imported_sources() -> dict[str, str]:
+    """{absolute path: sha256} of every imported module file that is not installed code.
+
+    That is the project's packages and any user module (an adapter, a case factory)
+    imported from elsewhere: the code whose edits no version number reveals. The isolated
+    child calls this after solving, so lazily imported modules are included.
+    """
+    roots = _installed_roots()
+    manifest = {}
+    for module in list(sys.modules.values()):
+        file = getattr(module, "__file__", None)
+        if not file:
+            continue
+        path = Path(file).resolve()
+        if path.is_file() and not _is_installed(path, roots):
+            manifest[str(path)] = file_sha256(path)
+    return dict(sorted(manifest.items()))
+
+
+def changed_source(manifest: dict[str, str]) -> str | None:
+    """The first file of ``manifest`` whose content differs now, or None if none does.
+
+    Files are re-hashed on every lookup rather than trusted by modification time: a
+    rewrite within the file system's timestamp resolution must still be seen.
+    """
+    for path, expected in manifest.items():
+        if file_sha256(path) != expected:
+            return path
+    return None
+
+
+def source_files_digest(entries: tuple[str, ...], root: Path = PROJECT_ROOT) -> str:
+    """sha256 over the .py files of project folders and files (relative names included)."""
+    digest = hashlib.sha256()
+    for entry in entries:
+        path = root / entry
+        for file in sorted(path.rglob("*.py")) if path.is_dir() else [path]:
+            digest.update(str(file.relative_to(root)).encode() + b"\0" + file.read_bytes())
+    return digest.hexdigest()
+
+
+# ---------------------------------------------------------------- derived values
+
+
+def _exact_samples(problem: Problem) -> list[np.ndarray]:
+    """The exact field and gradient at the nodes and cell centroids, and its source file.
+
+    Together with the source of the function that defines the exact solution this pins
+    the exact solution the norms are measured against.
+    """
+    exact = problem.exact
+    centroids = problem.mesh.points[problem.mesh.cells].mean(axis=1)
+    samples = [np.asarray(f(x), dtype=float) for f in (exact.displacement, exact.gradient)
+               for x in (problem.mesh.points, centroids)]
+    source = inspect.getsourcefile(exact.displacement)
+    return samples + [np.frombuffer(file_sha256(source).encode(), dtype=np.uint8)] if source else samples
+
+
+def norms_key(solution_key: str, problem: Problem, displacement: np.ndarray) -> str:
+    """The key of the error norms of ``displacement`` against the Problem's exact solution."""
+    return content_digest({
+        "solution": solution_key, "problem": problem_digest(problem),
+        "displacement": np.asarray(displacement, dtype=float),
+        "exact": _exact_samples(problem), "code": source_files_digest(_NORM_SOURCES),
+    })[:32]
+
+
+def _record_digest(key: str, values: dict) -> str:
+    return hashlib.sha256(json.dumps({"key": key, "values": values}, sort_keys=True).encode()).hexdigest()
+
+
+# ---------------------------------------------------------------- the cache
 
 
 class ResultCache:
-    """Solutions on disk, keyed by result_key; only successful results are kept."""
+    """Solutions (and derived values, and report plots) on disk, verified on every read.
+
+    Only successful results with a displacement of the Problem's shape are kept. Any
+    OSError while writing is one CacheWarning naming the folder; the result is still used.
+    """
 
     def __init__(self, directory: Path = DEFAULT_CACHE_DIR, enabled: bool = True):
         self.directory = Path(directory)
         self.enabled = enabled
+        self._warned = False
+
+    @property
+    def plot_directory(self) -> Path:
+        """Where report plots are kept: a ``plots`` folder inside the cache folder."""
+        return self.directory / "plots"
 
     def _path(self, key: str) -> Path:
         return self.directory / f"{key}.npz"
 
-    def get(self, key: str) -> Solution | None:
+    def _warn_unwritable(self, error: OSError) -> None:
+        if not self._warned:
+            self._warned = True
+            warnings.warn(f"the result cache {self.directory} cannot be written "
+                          f"({type(error).__name__}: {error}); results are kept but not cached",
+                          CacheWarning, stacklevel=3)
+
+    def get(self, key: str, problem: Problem) -> Solution | None:
+        """The stored Solution of ``key`` if it is intact and its code is unchanged, else None."""
         if not self.enabled or not self._path(key).exists():
             return None
         try:
-            return load_solution(self._path(key))
+            solution = load_solution(self._path(key))
         except Exception:  # a corrupt entry is a cache miss, not an error
             return None
+        entry = solution.extra.get("cache_entry", {})
+        u = solution.displacement
+        intact = (
+            solution.ok and entry.get("key") == key and entry.get("problem") == problem_digest(problem)
+            and u is not None and u.shape == (problem.mesh.n_nodes, problem.dim)
+            and entry.get("displacement") == content_digest(u)
+            and isinstance(solution.extra.get("code_manifest"), dict) and solution.extra["code_manifest"]
+        )
+        if not intact or changed_source(solution.extra["code_manifest"]) is not None:
+            return None
+        return solution
 
-    def put(self, key: str, solution: Solution) -> None:
-        if self.enabled and solution.ok:
-            save_solution(self._path(key), solution)
+    def put(self, key: str, solution: Solution, problem: Problem) -> None:
+        """Store a successful Solution with what ``get`` verifies (never raises OSError).
 
-    # Derived numbers (error norms by quadrature) depend only on the Solution and the
-    # Problem, both fixed by the key: a cached solve needs no new quadrature either.
+        A Solution without the child's code manifest is not stored: nothing could tell
+        when its code changed.
+        """
+        u = solution.displacement
+        storable = (solution.ok and u is not None and u.shape == (problem.mesh.n_nodes, problem.dim)
+                    and bool(np.isfinite(u).all()) and solution.extra.get("code_manifest"))
+        if not self.enabled or not storable:
+            return
+        entry = {"key": key, "problem": problem_digest(problem), "displacement": content_digest(u)}
+        stored = replace(solution, extra={**solution.extra, "cache_entry": entry})
+        try:
+            save_solution(self._path(key), stored)
+        except OSError as error:
+            self._warn_unwritable(error)
+
     def _derived_path(self, key: str, name: str) -> Path:
         return self.directory / f"{key}.{name}.json"
 
-    def get_derived(self, key: str | None, name: str) -> dict | None:
-        if not self.enabled or key is None or not self._derived_path(key, name).exists():
+    def get_derived(self, key: str, name: str) -> dict | None:
+        """The values stored under ``key`` if the record is intact (its digest matches)."""
+        if not self.enabled or not self._derived_path(key, name).exists():
             return None
         try:
-            return json.loads(self._derived_path(key, name).read_text())
-        except (OSError, ValueError):
-            return None
+            record = json.loads(self._derived_path(key, name).read_text())
+            if record["key"] == key and record["digest"] == _record_digest(key, record["values"]):
+                return record["values"]
+        except (OSError, ValueError, TypeError, KeyError):
+            pass
+        return None
 
-    def put_derived(self, key: str | None, name: str, values: dict) -> None:
-        if self.enabled and key is not None:
-            self.directory.mkdir(parents=True, exist_ok=True)
-            self._derived_path(key, name).write_text(json.dumps(values))
+    def put_derived(self, key: str, name: str, values: dict) -> None:
+        """Store ``values`` with their key and digest (never raises OSError)."""
+        if not self.enabled:
+            return
+        record = json.dumps({"key": key, "values": values, "digest": _record_digest(key, values)})
+        try:
+            atomic_write(self._derived_path(key, name), lambda stream: stream.write(record.encode()))
+        except OSError as error:
+            self._warn_unwritable(error)
+
+    def fetch_plot(self, digest: str, path: Path) -> bool:
+        """Copy the stored plot ``digest`` to ``path``; False when there is none."""
+        stored = self.plot_directory / f"{digest}.png"
+        if not self.enabled or not stored.is_file():
+            return False
+        try:
+            path.write_bytes(stored.read_bytes())
+        except OSError:
+            return False
+        return True
+
+    def store_plot(self, digest: str, path: Path) -> None:
+        """Keep the plot at ``path`` as ``digest`` (never raises OSError)."""
+        if not self.enabled:
+            return
+        try:
+            atomic_write(self.plot_directory / f"{digest}.png", lambda stream: stream.write(path.read_bytes()))
+        except OSError as error:
+            self._warn_unwritable(error)

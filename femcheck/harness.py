@@ -174,5 +174,5 @@ def run_suite(
     result = RunResult(selection, runs, rows, convergence, checks, env, time.perf_counter() - started)
     from femcheck.report import write_report
 
-    index = write_report(result, Path(report_dir))
+    index = write_report(result, Path(report_dir), cache)
     return result, index

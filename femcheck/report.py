@@ -21,14 +21,18 @@ from xml.etree import ElementTree
 import numpy as np
 import pandas as pd
 
+from femcheck.cache import ResultCache
 from femcheck.runner import ORACLE, RunResult
 
 NORMS = ("l2", "h1", "energy")
 PHASES = ("mesh", "assembly", "solve", "postprocess")
 
 
-def write_report(result: RunResult, folder: Path) -> Path:
-    """Write every report file into folder; returns the path of index.md."""
+def write_report(result: RunResult, folder: Path, cache: ResultCache | None = None) -> Path:
+    """Write every report file into folder; returns the path of index.md.
+
+    Plots already drawn from the same data are copied from ``cache`` (none kept without one).
+    """
     folder.mkdir(parents=True, exist_ok=True)
     rows = pd.DataFrame(result.rows)
     convergence = pd.DataFrame(result.convergence)
@@ -38,7 +42,7 @@ def write_report(result: RunResult, folder: Path) -> Path:
     (folder / "checks.json").write_text(json.dumps(_jsonable(result.checks), indent=1))
     (folder / "environment.json").write_text(json.dumps(result.environment, indent=1))
     write_nodal_results(result, folder / "nodal")
-    plots = write_plots(rows, convergence, folder)
+    plots = write_plots(rows, convergence, folder, cache)
     write_junit(result, folder / "junit.xml")
     markdown = render_markdown(result, rows, convergence, plots)
     (folder / "index.md").write_text(markdown)
@@ -101,7 +105,8 @@ def _as_3d(array: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------- plots
 
 
-def write_plots(rows: pd.DataFrame, convergence: pd.DataFrame, folder: Path) -> dict[str, list[Path]]:
+def write_plots(rows: pd.DataFrame, convergence: pd.DataFrame, folder: Path,
+                cache: ResultCache | None = None) -> dict[str, list[Path]]:
     """PNG plots; returns {section: [paths]}."""
     import matplotlib
 
@@ -115,40 +120,36 @@ def write_plots(rows: pd.DataFrame, convergence: pd.DataFrame, folder: Path) -> 
         relative = group.get(f"{NORMS[0]}_relative_error")
         if relative is not None and (relative > 1e-10).sum() >= 2:
             columns = ["adapter", "level", "h", *(f"{n}_error" for n in NORMS)]
-            plots["convergence"].append(_cached_plot(folder / f"convergence_{case}.png", _plot_convergence,
-                                                     case, group[columns], convergence))
+            plots["convergence"].append(_cached_plot(cache, folder / f"convergence_{case}.png",
+                                                     _plot_convergence, case, group[columns], convergence))
         if "max_diff_vs_oracle" in group and group["max_diff_vs_oracle"].notna().any():
             columns = ["adapter", "level", "max_diff_vs_oracle", "energy_diff_vs_oracle"]
-            plots["differences"].append(_cached_plot(folder / f"differences_{case}.png", _plot_differences,
-                                                     case, group[columns]))
+            plots["differences"].append(_cached_plot(cache, folder / f"differences_{case}.png",
+                                                     _plot_differences, case, group[columns]))
     timing_columns = ["case", "adapter", "level", *(f"time_{p}" for p in PHASES if f"time_{p}" in ok)]
-    plots["timings"].append(_cached_plot(folder / "timings.png", _plot_timings, ok[timing_columns]))
+    plots["timings"].append(_cached_plot(cache, folder / "timings.png", _plot_timings, ok[timing_columns]))
     return plots
 
 
-PLOT_CACHE = Path(__file__).resolve().parent.parent / ".cache" / "plots"
-
-
-def _cached_plot(path: Path, draw, *data) -> Path:
-    """draw(*data, path) unless the same plot of the same data was drawn before.
+def _cached_plot(cache: ResultCache | None, path: Path, draw, *data) -> Path:
+    """draw(*data, path) unless the same plot of the same data is in the cache.
 
     Drawing is most of a cached rerun's time (matplotlib's layout); the key is the
-    plotting function's source and the data it is given, so any change redraws.
+    plotting function's source and the data it is given, so any change redraws. The
+    plots live in the result cache's folder (``ResultCache.plot_directory``).
     """
     import hashlib
     import inspect
-    import shutil
 
     digest = hashlib.sha256(inspect.getsource(draw).encode())
     for item in data:
         digest.update(item.to_csv().encode() if isinstance(item, pd.DataFrame) else repr(item).encode())
-    stored = PLOT_CACHE / f"{digest.hexdigest()[:32]}.png"
-    if stored.exists():
-        shutil.copyfile(stored, path)
+    key = digest.hexdigest()[:32]
+    if cache is not None and cache.fetch_plot(key, path):
         return path
     draw(*data, path)
-    PLOT_CACHE.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(path, stored)
+    if cache is not None:
+        cache.store_plot(key, path)
     return path
 
 

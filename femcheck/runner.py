@@ -18,7 +18,7 @@ from typing import Callable
 
 import numpy as np
 
-from femcheck.cache import ResultCache, result_key
+from femcheck.cache import ResultCache, norms_key, solve_key
 from femcheck.problem import Problem, build_problem
 from femcheck.solution import Solution, failed
 
@@ -136,15 +136,15 @@ def _solve_one(name, problem, spec, selection, cache, get_adapter, run_isolated)
             return failed(name, case, level, why, status="skipped")
         n_ranks = selection.n_ranks if "mpi" in adapter.capabilities else 1
         options = selection.options.get(name, {})
-        key = result_key(name, spec, options, n_ranks)
-        hit = cache.get(key)
+        key = solve_key(name, problem, options, n_ranks, adapter.framework_versions())
+        hit = cache.get(key, problem)
         if hit is not None:
             hit.extra.update(cached=True, cache_key=key)
             return hit
         started = time.perf_counter()
         solution = run_isolated(name, spec, options, timeout=selection.timeout, n_ranks=n_ranks)
         solution.timings.setdefault("wall", time.perf_counter() - started)
-        cache.put(key, solution)
+        cache.put(key, solution, problem)
         solution.extra["cache_key"] = key
         return solution
     except Exception as error:  # the harness must outlive any one adapter
@@ -154,7 +154,8 @@ def _solve_one(name, problem, spec, selection, cache, get_adapter, run_isolated)
 def analyse_run(run: CaseLevel, cache: ResultCache | None = None) -> list[dict]:
     """One row per adapter: status, differences to the oracle, errors to the exact solution.
 
-    Error norms of a cached Solution are read from the cache too (they are fixed by it).
+    Error norms are read from the cache when stored under the same ``norms_key`` (the
+    solution key, the displacement, the exact solution and the norm code) and intact.
     """
     from femcheck.compare import compare_solutions
 
@@ -183,11 +184,12 @@ def analyse_run(run: CaseLevel, cache: ResultCache | None = None) -> list[dict]:
         if problem.exact is not None:
             from reference.errors import error_norms
 
-            key = solution.extra.get("cache_key")
-            norms = cache.get_derived(key, "error_norms") if cache else None
+            cached = cache is not None and cache.enabled
+            key = norms_key(solution.extra.get("cache_key", ""), problem, u) if cached else ""
+            norms = cache.get_derived(key, "error_norms") if cached else None
             if norms is None:
                 norms = error_norms(problem, u)
-                if cache:
+                if cached:
                     cache.put_derived(key, "error_norms", {k: float(v) for k, v in norms.items()})
             for norm in ("l2", "h1", "energy"):
                 row[f"{norm}_error"] = norms[norm]

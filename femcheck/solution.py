@@ -11,9 +11,11 @@ and is written to reports as it is.
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import BinaryIO, Callable, Literal
 
 import numpy as np
 
@@ -103,16 +105,34 @@ ARRAY_FIELDS = ("displacement", "reactions")
 def save_solution(path: str | Path, solution: Solution) -> None:
     """Write a Solution as .npz: its arrays, and every other field as JSON inside.
 
-    Written to a temporary name and renamed, so a reader never sees half a file.
+    Written atomically (``atomic_write``), so a reader never sees half a file and two
+    processes writing one path never trip over each other's temporary file.
     """
-    path = Path(path)
     record = asdict(solution)
     arrays = {key: record.pop(key) for key in ARRAY_FIELDS}
     arrays = {key: value for key, value in arrays.items() if value is not None}
+    fields = np.array(json.dumps(record, default=_jsonable))
+    atomic_write(path, lambda stream: np.savez(stream, _json=fields, **arrays))
+
+
+def atomic_write(path: str | Path, write: Callable[[BinaryIO], object]) -> None:
+    """Call write(stream) on a temporary file beside ``path``, then rename it onto ``path``.
+
+    The temporary name is unique per call (``tempfile.mkstemp`` in the same directory, so
+    the rename stays on one file system and is atomic): concurrent writers of one path each
+    replace it with a complete file, and the last rename wins. A failed write leaves no
+    temporary file behind.
+    """
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_suffix(".tmp.npz")
-    np.savez(temporary, _json=np.array(json.dumps(record, default=_jsonable)), **arrays)
-    temporary.replace(path)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            write(stream)
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
 
 
 def load_solution(path: str | Path) -> Solution:
@@ -134,5 +154,5 @@ def _jsonable(value):
     return str(value)
 
 
-__all__ = ["Solution", "SolverInfo", "Status", "failed", "load_solution", "peak_memory_mb",
+__all__ = ["Solution", "SolverInfo", "Status", "atomic_write", "failed", "load_solution", "peak_memory_mb",
            "save_solution"]

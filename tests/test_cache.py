@@ -1,11 +1,17 @@
 """The result cache: a stored Solution comes back identical, and any change of what
-determines it changes the key (so a stale result is never reused)."""
+determines it changes the key (so a stale result is never reused). The end-to-end
+staleness regressions are in tests/test_cache_trust.py."""
+
+import dataclasses
 
 import numpy as np
 
-from femcheck.cache import ResultCache, result_key
+import cases
+from femcheck.cache import ResultCache, solve_key
 from femcheck.solution import load_solution, save_solution
 from femcheck.solution import Solution, SolverInfo
+
+VERSIONS = {"scikit-fem": "12.0.2", "numpy": "1.24.2"}
 
 
 def _solution() -> Solution:
@@ -30,22 +36,42 @@ def test_saved_solution_round_trips_exactly(tmp_path):
 
 
 def test_key_changes_with_everything_that_determines_the_result():
-    spec = {"factory": "cases:build", "args": ["square", 1], "kwargs": {}}
-    base = result_key("skfem", spec, {}, 1)
-    assert base == result_key("skfem", dict(spec), {}, 1)
-    assert base != result_key("fenicsx", spec, {}, 1)
-    assert base != result_key("skfem", {**spec, "args": ["square", 2]}, {}, 1)
-    assert base != result_key("skfem", spec, {"solver": "cg-amg"}, 1)
-    assert base != result_key("skfem", spec, {}, 2)
+    problem = cases.build("square", 1)
+    base = solve_key("skfem", problem, {}, 1, VERSIONS)
+    # an identical Problem built again (a new object) has the identical key
+    assert base == solve_key("skfem", cases.build("square", 1), {}, 1, dict(VERSIONS))
+    assert base != solve_key("fenicsx", problem, {}, 1, VERSIONS)
+    assert base != solve_key("skfem", cases.build("square", 2), {}, 1, VERSIONS)
+    assert base != solve_key("skfem", problem, {"solver": "cg-amg"}, 1, VERSIONS)
+    assert base != solve_key("skfem", problem, {}, 2, VERSIONS)
+    assert base != solve_key("skfem", problem, {}, 1, VERSIONS | {"scikit-fem": "12.0.3"})
 
 
-def test_only_successful_results_are_cached(tmp_path):
+def test_key_changes_with_any_value_of_the_built_problem():
+    problem = cases.build("square", 1)
+    base = solve_key("skfem", problem, {}, 1, VERSIONS)
+    stiffer = dataclasses.replace(problem, material=dataclasses.replace(problem.material, E=2 * problem.material.E))
+    moved = problem.mesh.points.copy()
+    moved[4] += 1e-12  # one interior coordinate, by far less than any tolerance
+    assert base != solve_key("skfem", stiffer, {}, 1, VERSIONS)
+    assert base != solve_key("skfem", dataclasses.replace(problem, mesh=dataclasses.replace(problem.mesh, points=moved)),
+                             {}, 1, VERSIONS)
+
+
+def _square_solution(problem) -> Solution:
+    return dataclasses.replace(_solution(), displacement=np.ones((problem.mesh.n_nodes, 2)), reactions=None,
+                               extra={"code_manifest": {__file__: "x"}})
+
+
+def test_only_successful_results_are_cached(tmp_path, monkeypatch):
+    monkeypatch.setattr("femcheck.cache.changed_source", lambda manifest: None)  # code is not the subject here
+    problem = cases.build("square", 1)
     cache = ResultCache(tmp_path)
-    cache.put("good", _solution())
-    cache.put("bad", Solution(adapter="skfem", case="square", level=1, status="failed", reason="boom"))
-    assert cache.get("good") is not None
-    assert cache.get("bad") is None
-    assert ResultCache(tmp_path, enabled=False).get("good") is None
+    cache.put("good", _square_solution(problem), problem)
+    cache.put("bad", Solution(adapter="skfem", case="square", level=1, status="failed", reason="boom"), problem)
+    assert cache.get("good", problem) is not None
+    assert cache.get("bad", problem) is None
+    assert ResultCache(tmp_path, enabled=False).get("good", problem) is None
 
 
 def test_peak_memory_of_a_child_is_its_own_not_its_parents():

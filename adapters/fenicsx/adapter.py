@@ -53,6 +53,9 @@ class FenicsxAdapter(Adapter):
     name = "fenicsx"
     direct_solvers = ("mumps", "petsc-lu")
     iterative_solvers = ("cg+gamg",)
+    # petsc4py's version follows the PETSc it was built against
+    distributions = ("fenics-dolfinx", "fenics-basix", "fenics-ffcx", "fenics-ufl", "petsc4py",
+                     "mpi4py", "numpy")
     capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
         "point_load", "nonzero_dirichlet", "mpi", *direct_solvers, *iterative_solvers,
