@@ -24,6 +24,7 @@ process (``atomic_write``). A cache that cannot be written is a warning, never a
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import inspect
 import json
@@ -188,18 +189,28 @@ def source_files_digest(entries: tuple[str, ...], root: Path = PROJECT_ROOT) -> 
 # ---------------------------------------------------------------- derived values
 
 
-def _exact_samples(problem: Problem) -> list[np.ndarray]:
-    """The exact field and gradient at the nodes and cell centroids, and its source file.
+def _defining_file(function) -> str | None:
+    """The source file of a function (through functools.partial), or None if it has none."""
+    while isinstance(function, functools.partial):
+        function = function.func
+    try:
+        return inspect.getsourcefile(function)
+    except TypeError:  # a builtin or a callable object without Python source
+        return None
 
-    Together with the source of the function that defines the exact solution this pins
+
+def _exact_samples(problem: Problem) -> list:
+    """The exact field and gradient at the nodes and cell centroids, and their source files.
+
+    Together with the source of the functions that define the exact solution this pins
     the exact solution the norms are measured against.
     """
     exact = problem.exact
     centroids = problem.mesh.points[problem.mesh.cells].mean(axis=1)
-    samples = [np.asarray(f(x), dtype=float) for f in (exact.displacement, exact.gradient)
-               for x in (problem.mesh.points, centroids)]
-    source = inspect.getsourcefile(exact.displacement)
-    return samples + [np.frombuffer(file_sha256(source).encode(), dtype=np.uint8)] if source else samples
+    samples: list = [np.asarray(f(x), dtype=float) for f in (exact.displacement, exact.gradient)
+                     for x in (problem.mesh.points, centroids)]
+    files = [_defining_file(f) for f in (exact.displacement, exact.gradient)]
+    return samples + [file_sha256(file) if file else "no source" for file in files]
 
 
 def norms_key(solution_key: str, problem: Problem, displacement: np.ndarray) -> str:
