@@ -53,7 +53,10 @@ def main(argv: list[str]) -> int:
     solution = run_job(job)
     if rank == 0:
         # after solving, so every module the solve imported lazily is listed (femcheck.cache)
-        solution.extra["code_manifest"] = imported_sources()
+        try:
+            solution.extra["code_manifest"] = imported_sources()
+        except Exception:  # no manifest: the result is used but never cached
+            traceback.print_exc()
         save_solution(job["out"], solution)
     if comm is not None and comm.size > 1 and solution.status == "failed":
         comm.Abort(1)  # the other ranks may be waiting in a collective call for ever

@@ -32,7 +32,6 @@ import platform
 import site
 import sys
 import sysconfig
-import warnings
 from dataclasses import fields, is_dataclass, replace
 from pathlib import Path
 
@@ -46,10 +45,6 @@ DEFAULT_CACHE_DIR = PROJECT_ROOT / ".cache" / "results"
 
 # The code the error norms are computed by (reference.errors and what it uses).
 _NORM_SOURCES = ("reference", "femcheck/problem.py")
-
-
-class CacheWarning(UserWarning):
-    """The cache could not be written; results are kept, only not cached."""
 
 
 # ---------------------------------------------------------------- content hashing
@@ -233,7 +228,7 @@ class ResultCache:
     """Solutions (and derived values, and report plots) on disk, verified on every read.
 
     Only successful results with a displacement of the Problem's shape are kept. Any
-    OSError while writing is one CacheWarning naming the folder; the result is still used.
+    OSError while writing is one warning on stderr naming the folder; the result is still used.
     """
 
     def __init__(self, directory: Path = DEFAULT_CACHE_DIR, enabled: bool = True):
@@ -250,11 +245,11 @@ class ResultCache:
         return self.directory / f"{key}.npz"
 
     def _warn_unwritable(self, error: OSError) -> None:
+        """Say once on stderr that nothing is cached: the run goes on, its results are kept."""
         if not self._warned:
             self._warned = True
-            warnings.warn(f"the result cache {self.directory} cannot be written "
-                          f"({type(error).__name__}: {error}); results are kept but not cached",
-                          CacheWarning, stacklevel=3)
+            sys.stderr.write(f"femcheck: warning: the result cache {self.directory} cannot be written "
+                             f"({type(error).__name__}: {error}); results are kept but not cached\n")
 
     def get(self, key: str, problem: Problem) -> Solution | None:
         """The stored Solution of ``key`` if it is intact and its code is unchanged, else None."""

@@ -84,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="fit observed convergence orders on the finest N levels (default: all levels)")
     run.add_argument("--report-dir", type=Path, help="report folder (default: reports/<timestamp>)")
     run.add_argument("--baseline-dir", type=Path, help="where baselines are stored (default: baselines/)")
-    run.add_argument("--cache-dir", type=Path, help="where solved results are cached (default: .cache/results/)")
+    run.add_argument("--cache-dir", type=Path, help="where solved results (and, in plots/, report plots) are cached (default: .cache/results/)")
     run.add_argument("--no-cache", action="store_true", help="solve again even when an unchanged result is cached")
     run.add_argument("--update-baselines", action="store_true",
                      help="rewrite the stored baselines from this run instead of checking against them")

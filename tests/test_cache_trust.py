@@ -12,7 +12,6 @@ import os
 import subprocess
 import sys
 import textwrap
-import warnings
 from pathlib import Path
 
 import meshio
@@ -248,19 +247,17 @@ def test_concurrent_writers_of_one_key_never_fail(tmp_path):
     assert sorted(p.name for p in path.parent.iterdir()) == ["one-key.npz"]  # no temporary left
 
 
-def test_an_unwritable_cache_dir_is_one_warning_and_results_are_kept(tmp_path):
+def test_an_unwritable_cache_dir_is_one_warning_and_results_are_kept(tmp_path, capsys):
     blocker = tmp_path / "a-file"
     blocker.write_text("not a folder")  # a folder below a regular file cannot exist, even for root
     cache_dir = blocker / "cache"
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        result, index = _run(tmp_path, case_names=["manufactured2d"], levels=[0, 1],
-                             adapter_names=["reference", "skfem"], cache_dir=cache_dir)
+    result, index = _run(tmp_path, case_names=["manufactured2d"], levels=[0, 1],
+                         adapter_names=["reference", "skfem"], cache_dir=cache_dir)
     assert {row["status"] for row in result.rows} == {"ok"}
     assert result.failures == [] and index.is_file()
-    cache_warnings = [str(w.message) for w in caught if w.category.__name__ == "CacheWarning"]
-    assert len(cache_warnings) == 1 and str(cache_dir) in cache_warnings[0]
-    assert "NotADirectoryError" in cache_warnings[0] or "FileExistsError" in cache_warnings[0]
+    warned = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert len(warned) == 1  # once per run, not once per solve, norm or plot
+    assert str(cache_dir) in warned[0] and "NotADirectoryError" in warned[0]
 
 
 def test_plots_are_cached_in_the_chosen_cache_dir_and_not_without_a_cache(tmp_path, monkeypatch):
