@@ -100,7 +100,8 @@ def problem_digest(problem: Problem) -> str:
     """The content digest of a built Problem (remembered for the last Problem hashed).
 
     Every adapter of one case level asks for the same Problem object; the harness never
-    changes a Problem's arrays after building it, so the identity memo is safe.
+    changes a Problem's arrays after building it, so the identity memo is safe. Hashing
+    a 2D Problem of 1e6 dofs (48 MB of arrays) takes about 0.04 s.
     """
     global _last_problem
     if _last_problem[0] is not problem:

@@ -88,3 +88,72 @@ def test_peak_memory_of_a_child_is_its_own_not_its_parents():
     # a bare interpreter with numpy needs ~30-60 MiB: far below the parent's peak
     assert float(child.stdout) < peak_memory_mb() - 40
     del ballast
+
+
+def test_an_entry_copied_under_another_key_is_not_served(tmp_path, monkeypatch):
+    import shutil
+
+    monkeypatch.setattr("femcheck.cache.changed_source", lambda manifest: None)  # code is not the subject here
+    problem = cases.build("square", 1)
+    cache = ResultCache(tmp_path)
+    cache.put("key-a", _square_solution(problem), problem)
+    shutil.copyfile(tmp_path / "key-a.npz", tmp_path / "key-b.npz")
+    assert cache.get("key-a", problem) is not None
+    assert cache.get("key-b", problem) is None  # it names key-a inside
+    assert cache.get("key-a", cases.build("square", 2)) is None  # another Problem's entry
+
+
+def test_a_displacement_of_the_wrong_shape_or_not_finite_is_never_cached(tmp_path):
+    problem = cases.build("square", 1)
+    cache = ResultCache(tmp_path)
+    flat = dataclasses.replace(_square_solution(problem), displacement=np.ones(2 * problem.mesh.n_nodes))
+    overflowed = dataclasses.replace(_square_solution(problem), displacement=np.full((problem.mesh.n_nodes, 2), np.inf))
+    unlisted = dataclasses.replace(_square_solution(problem), extra={})  # no code manifest from the child
+    for key, solution in (("flat", flat), ("overflowed", overflowed), ("unlisted", unlisted)):
+        cache.put(key, solution, problem)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_value_the_key_cannot_hash_is_an_error_naming_its_type():
+    import pytest
+
+    from femcheck.cache import content_digest
+
+    with pytest.raises(TypeError, match="cannot hash a object into a cache key"):
+        content_digest({"E": 1.0, "callback": object()})
+
+
+def test_numbers_hash_exactly_and_by_type():
+    from femcheck.cache import content_digest
+
+    assert content_digest(0.1 + 0.2) != content_digest(0.3)  # no rounding to a printed form
+    assert content_digest(1) != content_digest(1.0) != content_digest("1")
+    assert content_digest(np.zeros(3)) != content_digest(np.zeros(3, dtype=np.float32))
+    assert content_digest(np.zeros((2, 3))) != content_digest(np.zeros((3, 2)))
+
+
+def test_error_norm_records_are_verified_on_read(tmp_path):
+    import json
+
+    cache = ResultCache(tmp_path)
+    cache.put_derived("k", "error_norms", {"l2": 0.5})
+    assert cache.get_derived("k", "error_norms") == {"l2": 0.5}
+    record = json.loads((tmp_path / "k.error_norms.json").read_text())
+    (tmp_path / "k2.error_norms.json").write_text(json.dumps(record))  # moved to another key
+    record["values"]["l2"] = 0.25
+    (tmp_path / "k.error_norms.json").write_text(json.dumps(record))  # edited value
+    assert cache.get_derived("k", "error_norms") is None
+    assert cache.get_derived("k2", "error_norms") is None
+
+
+def test_the_error_norm_key_follows_the_displacement_and_the_exact_solution():
+    from femcheck.cache import norms_key
+
+    problem = cases.build("manufactured2d", 0)
+    u = np.zeros((problem.mesh.n_nodes, 2))
+    base = norms_key("solve-key", problem, u)
+    assert base == norms_key("solve-key", problem, u.copy())
+    assert base != norms_key("other-solve-key", problem, u)
+    assert base != norms_key("solve-key", problem, u + 1e-15)
+    halved = dataclasses.replace(problem.exact, displacement=lambda x: 0.5 * problem.exact.displacement(x))
+    assert base != norms_key("solve-key", dataclasses.replace(problem, exact=halved), u)
