@@ -4,8 +4,8 @@ The job names the adapter, the Problem factory ("module:function" + args/kwargs)
 options and the output path. Whatever happens, rank 0 tries to write a Solution: an
 exception becomes status "failed" (unavailable framework or missing capability:
 "skipped") with the reason. Its ``extra["code_manifest"]`` lists the sha256 of every
-non-installed source file the child imported, which the result cache re-checks. An exception on another rank aborts the MPI job, so the parent
-sees a crash instead of a hang.
+non-installed source file the child imported, which the result cache re-checks. An
+exception on another rank aborts the MPI job, so the parent sees a crash instead of a hang.
 """
 
 from __future__ import annotations
