@@ -47,7 +47,11 @@ Predicate = Callable[[np.ndarray], np.ndarray]
 def orient(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """Cells reordered to positive signed area/volume (counter-clockwise / right-handed).
 
-    Swapping the last two vertices flips the sign of a simplex's measure.
+    Swapping the last two vertices flips the sign of a simplex's measure. Each cell is
+    fixed on its own: a consistently reversed mesh and one written with an arbitrary
+    vertex order per cell are both valid and load. A folded (tangled) mesh also comes out
+    positively oriented, which is why ``femcheck.validation`` rejects overlapping cells
+    (``TangledMesh``) after orientation, by the geometry of shared facets.
     """
     cells = np.array(cells, copy=True)
     if points.shape[1] == 1:

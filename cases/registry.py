@@ -11,8 +11,12 @@ from __future__ import annotations
 
 import functools
 import inspect
+import math
+import numbers
 from dataclasses import dataclass, replace
 from typing import Any, Callable
+
+import numpy as np
 
 from femcheck.problem import Problem
 from femcheck.validation import validate
@@ -85,11 +89,27 @@ def _full_parameters(name: str, parameters: dict[str, Any], given: dict[str, Any
         raise UnknownParameter(
             f"case {name!r} has no parameter {', '.join(map(repr, unknown))}; "
             f"its parameters are {sorted(parameters)}")
+    for key, value in given.items():
+        _check_number_type(name, key, value, parameters[key])
     full = {**parameters, **given}
     missing = [k for k, v in full.items() if v is inspect.Parameter.empty]
     if missing:
         raise CaseError(f"case {name!r} needs parameter(s) {missing}")
     return full
+
+
+def is_number(value: Any) -> bool:
+    """A real number (int, float, numpy scalar) and not a bool (True is an int in Python,
+    but E = True is a mistake, not 1.0)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _check_number_type(name: str, key: str, value: Any, default: Any) -> None:
+    """A parameter whose default is a number must be given a number: a string from the
+    command line (``--param nu=abc``) would otherwise reach the builder's arithmetic."""
+    if is_number(default) and not is_number(value):
+        raise CaseError(f"case {name!r}: parameter {key} = {value!r} ({type(value).__name__}) "
+                        f"must be a number, like its default {default!r}")
 
 
 def get(name: str) -> CaseInfo:
@@ -113,7 +133,8 @@ def list_cases() -> list[CaseInfo]:
 
 
 def positive(**values: float) -> None:
-    """Reject non-positive or non-finite geometric/load-size parameters, naming them."""
+    """Reject non-numeric (strings, bools), non-positive or non-finite geometric/load-size
+    parameters, naming them."""
     for key, value in values.items():
-        if not (isinstance(value, (int, float)) and value > 0 and value != float("inf")):
+        if not (is_number(value) and math.isfinite(value) and value > 0):
             raise CaseError(f"parameter {key} = {value!r} must be a finite number > 0")

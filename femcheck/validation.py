@@ -7,17 +7,19 @@ traceback, or, worst, a plausible wrong answer (an inverted triangle silently fl
 of its load; a free rigid-body mode makes iterative solvers drift).
 
 All checks are vectorised over elements, nodes and constrained dofs, so validating a mesh
-with a million dofs takes about a second. The module also holds the mesh-topology primitives
+with a million dofs takes a few seconds (the tangle check, the costliest, about 2 s for
+1.3 million tetrahedra). The module also holds the mesh-topology primitives
 the checks need (signed measures, element facets, boundary facets); ``cases.meshes`` reuses
 them.
 
 Check order (the first failure is reported): array shapes → finite coordinates → cell
 indices → unreferenced nodes → duplicate nodes → degenerate elements → inverted elements →
-material → boundary groups → Dirichlet conditions, loads and probes → rigid-body motion.
+tangled (folded) elements → material → boundary groups → Dirichlet conditions, loads and probes → rigid-body motion.
 """
 
 from __future__ import annotations
 
+import numbers
 from itertools import combinations
 
 import numpy as np
@@ -67,6 +69,11 @@ class DegenerateElement(ProblemError):
 
 class InvertedElement(ProblemError):
     """An element with negative signed area/volume (clockwise / left-handed node order)."""
+
+
+class TangledMesh(ProblemError):
+    """Elements that overlap (a folded mesh): two cells on the same side of the facet they
+    share, or a facet shared by more than two cells. ``indices`` lists the elements."""
 
 
 class InvalidMaterial(ProblemError):
@@ -204,6 +211,7 @@ def validate(
     _check_unreferenced(cells, len(points))
     _check_duplicates(points, duplicate_rtol)
     _check_measures(points, cells, degenerate_rtol)
+    _check_tangled(points, cells)
     _check_material(problem)
     _check_boundaries(problem, cells)
     _check_conditions_and_loads(problem)
@@ -313,7 +321,68 @@ def _check_measures(points: np.ndarray, cells: np.ndarray, rtol: float) -> None:
         )
 
 
+def _check_tangled(points: np.ndarray, cells: np.ndarray) -> None:
+    """Reject a folded mesh: every interior facet must separate its two cells.
+
+    Re-orienting inverted elements (as mesh-file loaders must, since node-order conventions
+    differ) hides a fold: the flipped cell gets a positive measure but still overlaps its
+    neighbour. In a valid mesh the vertices opposite a shared facet lie on opposite sides
+    of it: their offsets along the facet's normal have opposite signs; the same sign means
+    the cells overlap. A facet shared by 3+ cells is also an overlap.
+    Overlaps between parts of the mesh that share no facet are not detected.
+    """
+    dim = points.shape[1]
+    if dim == 1:  # intervals: a fold shows up as an inverted (negative-length) element
+        return
+    n_vertices = dim + 1
+    facets = cell_facets(cells)  # row c·(d+1) + k omits vertex k of cell c
+    keys = facet_keys(facets, len(points))
+    order = np.argsort(keys, kind="stable")
+    same = keys[order[1:]] == keys[order[:-1]]  # rows order[i], order[i+1]: one facet
+    crowded = np.flatnonzero(same[:-1] & same[1:])  # order[i..i+2]: one facet, 3+ cells
+    if len(crowded):
+        i = crowded[0]
+        elements = np.unique(order[np.add.outer(crowded, np.arange(3))] // n_vertices)
+        raise TangledMesh(
+            f"facet (nodes {facets[order[i]].tolist()}) is shared by 3 or more elements "
+            f"({', '.join(str(c) for c in order[i:i + 3] // n_vertices)}, …): they overlap. "
+            f"Elements on such facets: {_listed(elements)}", elements)
+    first, second = order[:-1][same], order[1:][same]
+    shared = facets[first]
+    base = points[shared[:, 0]]
+    edges = points[shared[:, 1:]] - base[:, None, :]  # (n, dim-1, dim)
+    if dim == 2:
+        normal = np.column_stack([-edges[:, 0, 1], edges[:, 0, 0]])
+    else:
+        normal = np.cross(edges[:, 0], edges[:, 1])
+    opposite = cells.ravel()  # the vertex omitted by each facet row
+    sides = [np.sign(np.einsum("nd,nd->n", normal, points[opposite[rows]] - base))
+             for rows in (first, second)]
+    folded = sides[0] == sides[1]
+    if folded.any():
+        pairs = np.column_stack([first, second])[folded] // n_vertices
+        elements = np.unique(pairs)
+        a, b = pairs[0]
+        raise TangledMesh(
+            f"elements {a} and {b} overlap: both lie on the same side of their shared facet "
+            f"(nodes {shared[folded][0].tolist()}), so the mesh is folded (tangled); "
+            "re-orienting elements cannot fix that, move the nodes. Overlapping elements: "
+            f"{_listed(elements)}", elements)
+
+
+def _check_material_types(problem: Problem) -> None:
+    """E, ν, thickness and ρ must be real numbers: a string (``--param nu=abc``) or a bool
+    would otherwise fail inside numpy with a message that names nothing."""
+    material = problem.material
+    for name in ("E", "nu", "thickness", "rho"):
+        value = getattr(material, name)
+        if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)):
+            raise InvalidMaterial(f"material {name} = {value!r} ({type(value).__name__}) "
+                                  "must be a real number", name)
+
+
 def _check_material(problem: Problem) -> None:
+    _check_material_types(problem)
     material, dim = problem.material, problem.dim
 
     def positive(name: str, value: float, meaning: str) -> None:
@@ -636,7 +705,7 @@ def describe_motions(null_space: np.ndarray, names: list[str], tol: float = 1e-6
 
 __all__ = [
     "ProblemError", "InvalidMeshShape", "NonFiniteCoordinates", "MissingNode",
-    "UnreferencedNodes", "DuplicateNodes", "DegenerateElement", "InvertedElement",
+    "UnreferencedNodes", "DuplicateNodes", "DegenerateElement", "InvertedElement", "TangledMesh",
     "InvalidMaterial", "InvalidPlaneMode", "UnknownBoundary", "EmptyBoundary",
     "InvalidFacets", "NotBoundaryFacet", "InvalidCondition", "ConflictingDirichlet",
     "InvalidLoad", "InvalidProbe", "RigidBodyMotion", "validate", "signed_measures",

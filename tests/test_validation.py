@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 
 import cases
+from cases import meshes
 from femcheck import validation as v
+from femcheck.validation import signed_measures
 from femcheck.problem import (BodyForce, Dirichlet, Material, Mesh, PointLoad, Probe,
                               Traction)
 
@@ -110,6 +112,77 @@ def test_inverted_tetrahedron():
         v.validate(with_mesh(tet, cells=cells))
 
 
+# ---- tangled (folded) meshes --------------------------------------------------------
+
+
+def folded(mesh: Mesh, centre, moved_to) -> Mesh:
+    """The mesh with its node at ``centre`` moved to ``moved_to`` (across its neighbours,
+    folding the cells around it) and every cell then re-oriented, as a mesh-file loader
+    does: the inversion is hidden, the overlap is not."""
+    points = mesh.points.copy()
+    node = int(np.argmin(np.linalg.norm(points - np.asarray(centre), axis=1)))
+    points[node] = moved_to
+    return Mesh(points, meshes.orient(points, mesh.cells), mesh.boundaries, mesh.diagonal)
+
+
+def test_folded_2d_mesh_is_rejected_naming_the_elements(square):
+    # The interior node (1, 0.5) of the 4×2 square moved past x = 1.5: the triangles on
+    # its right fold over their neighbours.
+    mesh = folded(square.mesh, (1.0, 0.5), (1.7, 0.45))
+    assert (signed_measures(mesh.points, mesh.cells) > 0).all()  # orientation hides it
+    with pytest.raises(v.TangledMesh, match=r"elements \d+ and \d+ overlap.*folded") as info:
+        v.validate(replace(square, mesh=mesh))
+    node = int(np.argmin(np.linalg.norm(mesh.points - [1.7, 0.45], axis=1)))
+    # every named element touches the moved node or shares a facet with one that does
+    assert len(info.value.indices) >= 2
+    assert any(node in mesh.cells[e] for e in info.value.indices)
+    assert f"({len(info.value.indices)} in all)" in str(info.value)
+
+
+def test_folded_3d_mesh_is_rejected_naming_the_elements():
+    problem = cases.build("cantilever3d", 0)  # 10×2×2 Kuhn box, interior nodes on y = z = 0
+    mesh = folded(problem.mesh, (1.0, 0.0, 0.0), (1.9, 0.1, 0.05))
+    assert (signed_measures(mesh.points, mesh.cells) > 0).all()
+    with pytest.raises(v.TangledMesh, match=r"elements \d+ and \d+ overlap") as info:
+        v.validate(replace(problem, mesh=mesh))
+    node = int(np.argmin(np.linalg.norm(mesh.points - [1.9, 0.1, 0.05], axis=1)))
+    assert any(node in mesh.cells[e] for e in info.value.indices)
+
+
+def test_facet_shared_by_three_cells_is_rejected():
+    # Three triangles on the edge (0, 1): one on one side, two stacked on the other.
+    points = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 1.0], [0.5, -1.0], [0.5, -2.0]])
+    cells = meshes.orient(points, np.array([[0, 1, 2], [0, 1, 3], [0, 1, 4]]))
+    with pytest.raises(v.TangledMesh, match=r"shared by 3 or more elements") as info:
+        v._check_tangled(points, cells)
+    assert info.value.indices == (0, 1, 2)
+
+
+@pytest.mark.parametrize("name", ["square", "cantilever3d"])
+def test_reversed_and_arbitrarily_ordered_valid_meshes_load(name):
+    # Node order per cell is a file-format convention: all reversed, or a random
+    # permutation per cell, is re-oriented and passes every check, tangle check included.
+    problem = cases.build(name, 1)
+    cells = problem.mesh.cells
+    rng = np.random.default_rng(1)
+    permuted = np.take_along_axis(cells, rng.permuted(np.tile(np.arange(cells.shape[1]),
+                                                               (len(cells), 1)), axis=1), 1)
+    reversed_cells = cells[:, [*range(cells.shape[1] - 2), -1, -2]]  # last two swapped
+    assert (signed_measures(problem.mesh.points, reversed_cells) < 0).all()
+    assert (signed_measures(problem.mesh.points, permuted) < 0).any()
+    for reordered in (reversed_cells, permuted):
+        mesh = Mesh(problem.mesh.points, meshes.orient(problem.mesh.points, reordered),
+                    problem.mesh.boundaries, problem.mesh.diagonal)
+        v.validate(replace(problem, mesh=mesh))
+
+
+def test_perturbed_meshes_are_not_called_tangled():
+    # The strongest perturbation the cases allow keeps every element positive: no fold.
+    for name in ("patch2d", "patch3d"):
+        v.validate(cases.build(name, 1))
+    v.validate(cases.build("cantilever", 1, perturb=0.45, seed=3))
+
+
 @pytest.mark.parametrize("change,parameter,error", [
     (dict(E=0.0), "E", v.InvalidMaterial),
     (dict(E=-1.0), "E", v.InvalidMaterial),
@@ -120,6 +193,12 @@ def test_inverted_tetrahedron():
     (dict(thickness=0.0), "thickness", v.InvalidMaterial),
     (dict(plane=None), "plane", v.InvalidPlaneMode),
     (dict(plane="stres"), "plane", v.InvalidPlaneMode),
+    # not numbers at all (``--param nu=abc`` reaches the builder as a string)
+    (dict(nu="abc"), "nu", v.InvalidMaterial),
+    (dict(E="200"), "E", v.InvalidMaterial),
+    (dict(E=True), "E", v.InvalidMaterial),
+    (dict(thickness="1.0"), "thickness", v.InvalidMaterial),
+    (dict(rho=None), "rho", v.InvalidMaterial),
 ])
 def test_material_errors_name_the_parameter(square, change, parameter, error):
     problem = replace(square, material=replace(square.material, **change))
