@@ -14,7 +14,8 @@ them.
 
 Check order (the first failure is reported): array shapes → finite coordinates → cell
 indices → unreferenced nodes → duplicate nodes → degenerate elements → inverted elements →
-tangled (folded) elements → material → boundary groups → Dirichlet conditions, loads and probes → rigid-body motion.
+tangled (folded) elements → material → boundary groups → Dirichlet conditions, loads and probes → E within the range
+double precision can solve with these loads → rigid-body motion.
 """
 
 from __future__ import annotations
@@ -215,6 +216,7 @@ def validate(
     _check_material(problem)
     _check_boundaries(problem, cells)
     _check_conditions_and_loads(problem)
+    _check_float_range(problem, points, cells)
     _check_rigid_body_motion(problem, points, cells)
 
 
@@ -554,6 +556,140 @@ def _check_dirichlet_conflicts(dofs: np.ndarray, values: np.ndarray, owners: np.
 
 
 # --------------------------------------------------------------------------------------
+# Float range: E, loads and prescribed values a double-precision solve can represent
+
+# Every scale of the solve (K's entries, loads, displacements, reactions, energies) must
+# have a normal square: the harness and the solvers form sums of squares (norms, error
+# norms, energies). 1e10 is the allowance for what the order-of-magnitude estimates below
+# leave out (slenderness, mesh-size ratios, sums over nodes).
+SCALE_ALLOWANCE = 1e10
+SMALLEST_SCALE = float(np.sqrt(np.finfo(float).tiny)) * SCALE_ALLOWANCE  # ≈ 1.5e-144
+LARGEST_SCALE = float(np.sqrt(np.finfo(float).max)) / SCALE_ALLOWANCE   # ≈ 1.3e144
+
+
+def _facet_measures(points: np.ndarray, facets: np.ndarray) -> np.ndarray:
+    """Length (2D) or area (3D) of each facet; 1 for the point facets of 1D."""
+    facets = np.asarray(facets, dtype=np.int64)
+    if points.shape[1] == 1:
+        return np.ones(len(facets))
+    edges = points[facets[:, 1:]] - points[facets[:, :1]]
+    if points.shape[1] == 2:
+        return np.linalg.norm(edges[:, 0], axis=1)
+    return 0.5 * np.linalg.norm(np.cross(edges[:, 0], edges[:, 1]), axis=1)
+
+
+def _largest(values) -> float:
+    values = np.abs(np.asarray(values, dtype=float))
+    return float(values.max()) if values.size else 0.0
+
+
+def solve_scales(problem: Problem, points: np.ndarray, cells: np.ndarray) -> dict[str, np.float64]:
+    """Order-of-magnitude scales of the solve at the Problem's E.
+
+    K's entries are ~ (λ+2μ)·h^(d−2) (largest) and μ·h^(d−2) (smallest) per unit
+    thickness; the applied force F (tractions × boundary measure, body forces × volume,
+    point loads) gives displacements F/k and energies F²/k; prescribed values ū give
+    reactions k·ū and energies k·ū². numpy floats: an overflow is inf, not an exception.
+    """
+    material, dim, mesh = problem.material, problem.dim, problem.mesh
+    E, nu = np.float64(material.E), np.float64(material.nu)
+    t = np.float64(material.thickness) if dim < 3 else 1.0  # 1D: the cross-section area
+    edges = longest_edges(points, cells)
+    sizes = (edges.min() ** (dim - 2), edges.max() ** (dim - 2))
+    lam, mu = E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
+    k_large, k_small = (lam + 2 * mu) * t * max(sizes), mu * t * min(sizes)
+    n, on = mesh.n_nodes, mesh.boundary_nodes  # only a group's nodes are read from its field
+    force = np.float64(sum(
+        _largest(np.broadcast_to(tr.values, (n, dim))[on(tr.boundary)])
+        * _facet_measures(points, mesh.boundaries[tr.boundary]).sum()
+        for tr in problem.tractions) * t)
+    volume = np.abs(signed_measures(points, cells)).sum()
+    force += sum(_largest(b.values) for b in problem.body_forces) * volume * t
+    force += sum(_largest(p.force) for p in problem.point_loads)
+    prescribed = np.float64(max(
+        (_largest(np.asarray(d.values)[np.ix_(on(d.boundary), list(d.components))])
+         for d in problem.dirichlet if d.values is not None), default=0.0))
+    return {
+        "the stiffness matrix entries": k_large,
+        "the smallest stiffness matrix entries": k_small,
+        "the displacement under the applied loads": force / k_small,
+        "the strain energy of the applied loads": force * force / k_small,
+        "the reactions to the prescribed displacements": k_large * prescribed,
+        "the strain energy of the prescribed displacements": k_large * prescribed**2,
+        "the applied force": force,
+        "the prescribed displacements": prescribed,
+    }
+
+
+# How each scale of ``solve_scales`` varies with E when the loads are fixed (E^power).
+# Prescribed values are left out: a case may derive them from E (the cantilever's exact
+# clamp displacement is ∝ 1/E), so their E-dependence is not known here.
+E_POWERS = {"the stiffness matrix entries": 1, "the smallest stiffness matrix entries": 1,
+            "the displacement under the applied loads": -1,
+            "the strain energy of the applied loads": -1}
+
+
+def _in_range(value: float) -> bool:
+    return value == 0.0 or SMALLEST_SCALE <= value <= LARGEST_SCALE
+
+
+def usable_E_range(problem: Problem) -> tuple[float, float]:
+    """The Young's moduli for which the stiffness and the load-driven scales of
+    ``solve_scales`` stay within [SMALLEST_SCALE, LARGEST_SCALE], loads fixed; (inf, 0)
+    if none does."""
+    mesh = problem.mesh
+    low, high = 0.0, np.inf
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        scales = solve_scales(problem, mesh.points, mesh.cells)
+        for what, power in E_POWERS.items():
+            per_unit_E = scales[what] / np.float64(problem.material.E) ** power
+            if per_unit_E == 0.0:
+                continue
+            # per_unit_E · E^power within [smallest, largest] ⇔ E between these two
+            ends = sorted([(SMALLEST_SCALE / per_unit_E) ** power,
+                           (LARGEST_SCALE / per_unit_E) ** power])
+            if not np.isfinite(per_unit_E):
+                ends = [np.inf, 0.0]
+            low, high = max(low, ends[0]), min(high, ends[1])
+    return (float(low), float(high)) if low <= high else (np.inf, 0.0)
+
+
+def _check_float_range(problem: Problem, points: np.ndarray, cells: np.ndarray) -> None:
+    """E (with these loads, prescribed values and this mesh) must give a solve whose
+    numbers double precision represents: E = 1e-300 would overflow the displacements,
+    E = 1e300 the stiffness. E is named before the prescribed values: a case may derive
+    them from E (the cantilever's clamp)."""
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        scales = solve_scales(problem, points, cells)
+    E = float(problem.material.E)
+    bounds = f"[{SMALLEST_SCALE:.1e}, {LARGEST_SCALE:.1e}] (the scales whose squares are normal doubles)"
+    force = scales["the applied force"]
+    if not _in_range(force):  # no E can help: the loads themselves are out of range
+        raise InvalidLoad(f"the applied force (~{force:.1e} in all) is outside {bounds}; "
+                          "rescale the units")
+    for what in E_POWERS:
+        if not _in_range(scales[what]):
+            low, high = usable_E_range(problem)
+            usable = (f"Usable E with these loads: [{low:.1e}, {high:.1e}]" if low <= high
+                      else "no E is usable with these loads")
+            raise InvalidMaterial(
+                f"material E = {E!r} is too {'small' if E < low else 'large'} for double "
+                f"precision with these loads and this mesh: {what} would be "
+                f"~{scales[what]:.1e}, outside {bounds}. {usable}; or rescale the units", "E")
+    for what in ("the reactions to the prescribed displacements",
+                 "the strain energy of the prescribed displacements"):
+        if not _in_range(scales[what]):
+            raise InvalidMaterial(
+                f"material E = {E!r} with prescribed displacements up to "
+                f"{scales['the prescribed displacements']:.1e}: {what} would be "
+                f"~{scales[what]:.1e}, outside {bounds}; rescale the units", "E")
+    prescribed = scales["the prescribed displacements"]
+    if not _in_range(prescribed):
+        raise InvalidLoad(f"the prescribed displacements (up to ~{prescribed:.1e}) are "
+                          f"outside {bounds}; rescale the units")
+
+
+# --------------------------------------------------------------------------------------
 # Rigid-body motion
 
 
@@ -708,7 +844,8 @@ __all__ = [
     "UnreferencedNodes", "DuplicateNodes", "DegenerateElement", "InvertedElement", "TangledMesh",
     "InvalidMaterial", "InvalidPlaneMode", "UnknownBoundary", "EmptyBoundary",
     "InvalidFacets", "NotBoundaryFacet", "InvalidCondition", "ConflictingDirichlet",
-    "InvalidLoad", "InvalidProbe", "RigidBodyMotion", "validate", "signed_measures",
+    "InvalidLoad", "InvalidProbe", "RigidBodyMotion", "validate", "usable_E_range",
+    "solve_scales", "signed_measures",
     "longest_edges", "cell_facets", "facet_keys", "boundary_facets", "rigid_body_modes",
     "rigid_body_mode_names", "describe_motions", "free_rigid_body_motions",
 ]
