@@ -14,8 +14,9 @@ them.
 
 Check order (the first failure is reported): array shapes → finite coordinates → cell
 indices → unreferenced nodes → duplicate nodes → degenerate elements → inverted elements →
-tangled (folded) elements → material → boundary groups → Dirichlet conditions, loads and probes → E within the range
-double precision can solve with these loads → rigid-body motion.
+tangled (folded) elements → material → boundary groups → Dirichlet conditions, loads and
+probes → E within the range double precision can solve with these loads → rigid-body
+motion.
 """
 
 from __future__ import annotations
@@ -662,7 +663,8 @@ def _check_float_range(problem: Problem, points: np.ndarray, cells: np.ndarray) 
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         scales = solve_scales(problem, points, cells)
     E = float(problem.material.E)
-    bounds = f"[{SMALLEST_SCALE:.1e}, {LARGEST_SCALE:.1e}] (the scales whose squares are normal doubles)"
+    bounds = (f"[{SMALLEST_SCALE:.1e}, {LARGEST_SCALE:.1e}] (the scales whose squares are "
+              "normal doubles)")
     force = scales["the applied force"]
     if not _in_range(force):  # no E can help: the loads themselves are out of range
         raise InvalidLoad(f"the applied force (~{force:.1e} in all) is outside {bounds}; "

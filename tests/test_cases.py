@@ -20,6 +20,7 @@ from cases import meshes
 from cases.cantilever import tip_deflection
 from cases.elasticity import lame, stress
 from cases.manufactured import sine_body_force
+from mesh_files import write_gmsh_rectangle
 from femcheck.problem import Problem
 from femcheck.validation import boundary_facets, signed_measures, validate
 
@@ -286,22 +287,6 @@ def test_tetrahedron_pressure_is_hydrostatic():
 # ---- mesh files --------------------------------------------------------------------------
 
 
-def write_gmsh_rectangle(path, nx=6, ny=3):
-    """A rectangle of triangles plus gmsh-tagged boundary lines "left" (1) and "right" (2)."""
-    grid = meshes.rectangle(nx, ny, 0.0, 3.0, 0.0, 1.0, diagonal="alternating")
-    left, right = grid.boundaries["xmin"], grid.boundaries["xmax"]
-    lines = np.vstack([left, right])
-    tags = np.concatenate([np.full(len(left), 1), np.full(len(right), 2)])
-    points3 = np.column_stack([grid.points, np.zeros(grid.n_nodes)])
-    mesh = meshio.Mesh(points3, [("triangle", grid.cells), ("line", lines)],
-                       cell_data={"gmsh:physical": [np.full(grid.n_cells, 3), tags],
-                                  "gmsh:geometrical": [np.full(grid.n_cells, 1), tags]},
-                       field_data={"left": np.array([1, 1]), "right": np.array([2, 1]),
-                                   "domain": np.array([3, 2])})
-    meshio.write(path, mesh, file_format="gmsh22", binary=False)
-    return grid
-
-
 def same_facets(a, b) -> bool:
     return {frozenset(f) for f in np.asarray(a).tolist()} == {frozenset(f)
                                                                for f in np.asarray(b).tolist()}
@@ -348,18 +333,17 @@ def test_mesh_file_vtu_with_tag_map(tmp_path):
 
 
 def test_mesh_file_errors_name_the_problem(tmp_path):
+    # (the full catalogue of malformed descriptions is tests/test_case_file_errors.py)
     write_gmsh_rectangle(tmp_path / "plate.msh")
     (tmp_path / "bad.toml").write_text('mesh = "plate.msh"\nE = 1.0\nnu = 0.3\nyoung = 2\n')
-    with pytest.raises(cases.CaseError, match=r"unknown key\(s\) \['young'\]"):
+    with pytest.raises(cases.CaseError, match=r"bad.toml: young: unknown key"):
         cases.load_case(tmp_path / "bad.toml")
     (tmp_path / "noplane.toml").write_text(
         'mesh = "plate.msh"\nE = 1.0\nnu = 0.3\n[[dirichlet]]\nboundary = "left"\n')
-    from femcheck.validation import InvalidPlaneMode
-    with pytest.raises(InvalidPlaneMode, match="plane"):
+    with pytest.raises(cases.CaseError, match=r"noplane.toml: plane: missing"):
         cases.load_case(tmp_path / "noplane.toml")
     (tmp_path / "nogroup.toml").write_text(
         'mesh = "plate.msh"\nE = 1.0\nnu = 0.3\nplane = "strain"\n'
         '[[dirichlet]]\nboundary = "top"\n')
-    from femcheck.validation import UnknownBoundary
-    with pytest.raises(UnknownBoundary, match=r"'top'.*\['left', 'right'\]"):
+    with pytest.raises(cases.CaseError, match=r"dirichlet\[0\].boundary: .*'top'.*\['left', 'right'\]"):
         cases.load_case(tmp_path / "nogroup.toml")

@@ -75,8 +75,8 @@ def test_tiny_E_is_rejected_naming_E_and_the_usable_range():
 def test_huge_E_is_rejected_naming_E_not_missing_constraints():
     # Before: accepted; K's entries overflowed to inf and every solver failed with "is the
     # body fully constrained against rigid motion?", which is not the problem.
-    with pytest.raises(InvalidMaterial, match=r"material E = 1e\+300 is too large.*"
-                                              r"stiffness matrix entries would be ~1\.3e\+300") as info:
+    with pytest.raises(InvalidMaterial, match=r"material E = 1e\+300 is too large.*stiffness "
+                                              r"matrix entries would be ~1\.3e\+300") as info:
         cases.build("cantilever", 1, E=1e300)
     assert info.value.parameter == "E"
     assert "constrained" not in str(info.value)
@@ -105,9 +105,9 @@ def test_extreme_E_inside_the_range_solves_to_the_scaled_answer(where):
     extreme = solve(cases.build("cantilever", 1, E=E))
     reference = solve(nominal)
     assert extreme.status == "ok" and np.isfinite(extreme.displacement).all()
-    np.testing.assert_allclose(E * extreme.displacement,
-                               nominal.material.E * reference.displacement, rtol=1e-9,
-                               atol=1e-9 * np.abs(nominal.material.E * reference.displacement).max())
+    scaled = nominal.material.E * reference.displacement
+    np.testing.assert_allclose(E * extreme.displacement, scaled, rtol=1e-9,
+                               atol=1e-9 * np.abs(scaled).max())
     assert np.isclose(E * extreme.strain_energy, nominal.material.E * reference.strain_energy,
                       rtol=1e-9)
 
