@@ -6,9 +6,9 @@ do. A solver handed an invalid Problem would otherwise return NaNs, a singular-m
 traceback, or, worst, a plausible wrong answer (an inverted triangle silently flips the sign
 of its load; a free rigid-body mode makes iterative solvers drift).
 
-All checks are vectorised over elements, nodes and constrained dofs, so validating a mesh
-with a million dofs takes a few seconds (the tangle check, the costliest, about 2 s for
-1.3 million tetrahedra). The module also holds the mesh-topology primitives
+All checks are vectorised over elements, nodes and constrained dofs: validating a mesh
+with a million dofs (1.9 million tetrahedra) takes about 5 s, 1.7 s of it the tangle check
+(sorting 7.7 million facets). The module also holds the mesh-topology primitives
 the checks need (signed measures, element facets, boundary facets); ``cases.meshes`` reuses
 them.
 
@@ -212,12 +212,12 @@ def validate(
     _check_cell_indices(cells, len(points))
     _check_unreferenced(cells, len(points))
     _check_duplicates(points, duplicate_rtol)
-    _check_measures(points, cells, degenerate_rtol)
+    measures, longest = _check_measures(points, cells, degenerate_rtol)
     _check_tangled(points, cells)
     _check_material(problem)
     _check_boundaries(problem, cells)
     _check_conditions_and_loads(problem)
-    _check_float_range(problem, points, cells)
+    _check_float_range(problem, points, measures, longest)
     _check_rigid_body_motion(problem, points, cells)
 
 
@@ -296,11 +296,15 @@ def _check_duplicates(points: np.ndarray, rtol: float) -> None:
         )
 
 
-def _check_measures(points: np.ndarray, cells: np.ndarray, rtol: float) -> None:
+def _check_measures(points: np.ndarray, cells: np.ndarray,
+                    rtol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Reject degenerate and inverted elements; return the signed measures and longest
+    edges (the float-range check reuses them)."""
     dim = points.shape[1]
     measure = signed_measures(points, cells)
+    longest = longest_edges(points, cells)
     what = ("length", "area", "volume")[dim - 1]
-    degenerate = np.flatnonzero(np.abs(measure) <= rtol * longest_edges(points, cells) ** dim)
+    degenerate = np.flatnonzero(np.abs(measure) <= rtol * longest ** dim)
     if len(degenerate):
         e = degenerate[0]
         raise DegenerateElement(
@@ -310,9 +314,7 @@ def _check_measures(points: np.ndarray, cells: np.ndarray, rtol: float) -> None:
             f"degenerate elements: {_listed(degenerate)}",
             degenerate,
         )
-    if dim == 1:  # a 1D element has no orientation convention to violate
-        return
-    inverted = np.flatnonzero(measure < 0)
+    inverted = np.flatnonzero(measure < 0) if dim > 1 else []  # 1D: no orientation rule
     if len(inverted):
         e = inverted[0]
         order = "clockwise" if dim == 2 else "left-handed"
@@ -322,6 +324,27 @@ def _check_measures(points: np.ndarray, cells: np.ndarray, rtol: float) -> None:
             f"two). Inverted elements: {_listed(inverted)}",
             inverted,
         )
+    return measure, longest
+
+
+def facet_sides(cells: np.ndarray) -> np.ndarray:
+    """For a positively oriented cell, the side of facet k (its nodes sorted) on which the
+    omitted vertex k lies, as the parity (0/1) of the permutation taking the cell's vertex
+    order to (sorted facet, vertex k): (n_cells, d+1), no geometry needed.
+
+    The simplex (sorted facet, vertex k) has the cell's own vertices, so its signed measure
+    is the cell's times the sign of that permutation. Sorting the other vertices takes as
+    many swaps as their inversions; moving vertex k to the end takes d − k more.
+    """
+    n_vertices = cells.shape[1]
+    greater = cells[:, :, None] > cells[:, None, :]  # greater[c, i, j]: cell[i] > cell[j]
+    before = np.triu(np.ones((n_vertices, n_vertices), dtype=bool), 1)  # i < j
+    inversions = (greater & before).sum(axis=(1, 2))
+    # inversions involving vertex k: a later vertex smaller than it, an earlier one larger
+    with_k = ((greater & before).sum(axis=2)
+              + (greater.transpose(0, 2, 1) & before.T).sum(axis=2))
+    moves = n_vertices - 1 - np.arange(n_vertices)
+    return (inversions[:, None] - with_k + moves) % 2
 
 
 def _check_tangled(points: np.ndarray, cells: np.ndarray) -> None:
@@ -330,9 +353,10 @@ def _check_tangled(points: np.ndarray, cells: np.ndarray) -> None:
     Re-orienting inverted elements (as mesh-file loaders must, since node-order conventions
     differ) hides a fold: the flipped cell gets a positive measure but still overlaps its
     neighbour. In a valid mesh the vertices opposite a shared facet lie on opposite sides
-    of it: their offsets along the facet's normal have opposite signs; the same sign means
-    the cells overlap. A facet shared by 3+ cells is also an overlap.
-    Overlaps between parts of the mesh that share no facet are not detected.
+    of it; with both cells positively oriented (checked before this) the sides follow from
+    the vertex order alone (``facet_sides``), and equal sides mean the cells overlap. A
+    facet shared by 3+ cells is also an overlap. Overlaps between parts of the mesh that
+    share no facet are not detected.
     """
     dim = points.shape[1]
     if dim == 1:  # intervals: a fold shows up as an inverted (negative-length) element
@@ -351,24 +375,15 @@ def _check_tangled(points: np.ndarray, cells: np.ndarray) -> None:
             f"({', '.join(str(c) for c in order[i:i + 3] // n_vertices)}, …): they overlap. "
             f"Elements on such facets: {_listed(elements)}", elements)
     first, second = order[:-1][same], order[1:][same]
-    shared = facets[first]
-    base = points[shared[:, 0]]
-    edges = points[shared[:, 1:]] - base[:, None, :]  # (n, dim-1, dim)
-    if dim == 2:
-        normal = np.column_stack([-edges[:, 0, 1], edges[:, 0, 0]])
-    else:
-        normal = np.cross(edges[:, 0], edges[:, 1])
-    opposite = cells.ravel()  # the vertex omitted by each facet row
-    sides = [np.sign(np.einsum("nd,nd->n", normal, points[opposite[rows]] - base))
-             for rows in (first, second)]
-    folded = sides[0] == sides[1]
+    sides = facet_sides(cells).ravel()
+    folded = sides[first] == sides[second]
     if folded.any():
         pairs = np.column_stack([first, second])[folded] // n_vertices
         elements = np.unique(pairs)
         a, b = pairs[0]
         raise TangledMesh(
             f"elements {a} and {b} overlap: both lie on the same side of their shared facet "
-            f"(nodes {shared[folded][0].tolist()}), so the mesh is folded (tangled); "
+            f"(nodes {facets[first[folded][0]].tolist()}), so the mesh is folded (tangled); "
             "re-orienting elements cannot fix that, move the nodes. Overlapping elements: "
             f"{_listed(elements)}", elements)
 
@@ -584,8 +599,10 @@ def _largest(values) -> float:
     return float(values.max()) if values.size else 0.0
 
 
-def solve_scales(problem: Problem, points: np.ndarray, cells: np.ndarray) -> dict[str, np.float64]:
-    """Order-of-magnitude scales of the solve at the Problem's E.
+def solve_scales(problem: Problem, measures: np.ndarray | None = None,
+                 longest: np.ndarray | None = None) -> dict[str, np.float64]:
+    """Order-of-magnitude scales of the solve at the Problem's E (``measures`` and
+    ``longest`` edges of the cells are computed unless given).
 
     K's entries are ~ (λ+2μ)·h^(d−2) (largest) and μ·h^(d−2) (smallest) per unit
     thickness; the applied force F (tractions × boundary measure, body forces × volume,
@@ -595,7 +612,8 @@ def solve_scales(problem: Problem, points: np.ndarray, cells: np.ndarray) -> dic
     material, dim, mesh = problem.material, problem.dim, problem.mesh
     E, nu = np.float64(material.E), np.float64(material.nu)
     t = np.float64(material.thickness) if dim < 3 else 1.0  # 1D: the cross-section area
-    edges = longest_edges(points, cells)
+    points, cells = mesh.points, mesh.cells
+    edges = longest_edges(points, cells) if longest is None else longest
     sizes = (edges.min() ** (dim - 2), edges.max() ** (dim - 2))
     lam, mu = E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
     k_large, k_small = (lam + 2 * mu) * t * max(sizes), mu * t * min(sizes)
@@ -604,7 +622,7 @@ def solve_scales(problem: Problem, points: np.ndarray, cells: np.ndarray) -> dic
         _largest(np.broadcast_to(tr.values, (n, dim))[on(tr.boundary)])
         * _facet_measures(points, mesh.boundaries[tr.boundary]).sum()
         for tr in problem.tractions) * t)
-    volume = np.abs(signed_measures(points, cells)).sum()
+    volume = np.abs(signed_measures(points, cells) if measures is None else measures).sum()
     force += sum(_largest(b.values) for b in problem.body_forces) * volume * t
     force += sum(_largest(p.force) for p in problem.point_loads)
     prescribed = np.float64(max(
@@ -641,7 +659,7 @@ def usable_E_range(problem: Problem) -> tuple[float, float]:
     mesh = problem.mesh
     low, high = 0.0, np.inf
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        scales = solve_scales(problem, mesh.points, mesh.cells)
+        scales = solve_scales(problem)
         for what, power in E_POWERS.items():
             per_unit_E = scales[what] / np.float64(problem.material.E) ** power
             if per_unit_E == 0.0:
@@ -655,13 +673,14 @@ def usable_E_range(problem: Problem) -> tuple[float, float]:
     return (float(low), float(high)) if low <= high else (np.inf, 0.0)
 
 
-def _check_float_range(problem: Problem, points: np.ndarray, cells: np.ndarray) -> None:
+def _check_float_range(problem: Problem, points: np.ndarray, measures: np.ndarray,
+                       longest: np.ndarray) -> None:
     """E (with these loads, prescribed values and this mesh) must give a solve whose
     numbers double precision represents: E = 1e-300 would overflow the displacements,
     E = 1e300 the stiffness. E is named before the prescribed values: a case may derive
     them from E (the cantilever's clamp)."""
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        scales = solve_scales(problem, points, cells)
+        scales = solve_scales(problem, measures, longest)
     E = float(problem.material.E)
     bounds = (f"[{SMALLEST_SCALE:.1e}, {LARGEST_SCALE:.1e}] (the scales whose squares are "
               "normal doubles)")
@@ -843,11 +862,11 @@ def describe_motions(null_space: np.ndarray, names: list[str], tol: float = 1e-6
 
 __all__ = [
     "ProblemError", "InvalidMeshShape", "NonFiniteCoordinates", "MissingNode",
-    "UnreferencedNodes", "DuplicateNodes", "DegenerateElement", "InvertedElement", "TangledMesh",
-    "InvalidMaterial", "InvalidPlaneMode", "UnknownBoundary", "EmptyBoundary",
+    "UnreferencedNodes", "DuplicateNodes", "DegenerateElement", "InvertedElement",
+    "TangledMesh", "InvalidMaterial", "InvalidPlaneMode", "UnknownBoundary", "EmptyBoundary",
     "InvalidFacets", "NotBoundaryFacet", "InvalidCondition", "ConflictingDirichlet",
     "InvalidLoad", "InvalidProbe", "RigidBodyMotion", "validate", "usable_E_range",
-    "solve_scales", "signed_measures",
-    "longest_edges", "cell_facets", "facet_keys", "boundary_facets", "rigid_body_modes",
-    "rigid_body_mode_names", "describe_motions", "free_rigid_body_motions",
+    "solve_scales", "signed_measures", "longest_edges", "cell_facets", "facet_keys",
+    "facet_sides", "boundary_facets", "rigid_body_modes", "rigid_body_mode_names",
+    "describe_motions", "free_rigid_body_motions",
 ]

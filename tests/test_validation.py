@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import meshio
 import numpy as np
 import pytest
 
@@ -380,3 +381,43 @@ def test_1d_needs_one_fixed_node():
     assert free == {0: ["translation in x"]}
     _, free = v.free_rigid_body_motions(points, cells, np.array([0]), np.array([0]))
     assert free == {}
+
+
+def _write_triangle_file(path, points, cells) -> None:
+    """A triangle mesh as a .vtu file, and a description clamping all its boundary."""
+    meshio.write(path.with_suffix(".vtu"), meshio.Mesh(points, [("triangle", cells)]))
+    path.write_text(f'mesh = "{path.with_suffix(".vtu").name}"\nE = 1.0\nnu = 0.3\n'
+                    'plane = "strain"\n[[dirichlet]]\nboundary = "boundary"\n'
+                    '[[tractions]]\nboundary = "boundary"\nvalue = [0.0, 1.0]\n')
+
+
+def test_a_folded_mesh_file_is_rejected_by_the_loader(square, tmp_path):
+    # Before: the loader re-oriented the folded triangles and every framework "passed".
+    mesh = folded(square.mesh, (1.0, 0.5), (1.7, 0.45))
+    _write_triangle_file(tmp_path / "folded.toml", mesh.points, square.mesh.cells)
+    with pytest.raises(v.TangledMesh, match=r"elements \d+ and \d+ overlap"):
+        cases.load_case(tmp_path / "folded.toml")
+
+
+def test_mesh_files_with_any_vertex_order_load(square, tmp_path):
+    cells = square.mesh.cells
+    rng = np.random.default_rng(7)
+    orders = {"reversed": cells[:, [0, 2, 1]],
+              "shuffled": np.array([rng.permutation(cell) for cell in cells])}
+    for name, reordered in orders.items():
+        _write_triangle_file(tmp_path / f"{name}.toml", square.mesh.points, reordered)
+        problem = cases.load_case(tmp_path / f"{name}.toml")
+        assert (signed_measures(problem.mesh.points, problem.mesh.cells) > 0).all(), name
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_facet_sides_agree_with_geometry(dim):
+    # The tangle check reads sides from vertex order; on random positively oriented
+    # simplices that must equal the sign of the measure of (sorted facet, opposite vertex).
+    rng = np.random.default_rng(dim)
+    points = rng.normal(size=(100, dim))
+    cells = meshes.orient(points, np.array([rng.choice(100, dim + 1, replace=False)
+                                            for _ in range(500)]))
+    facets = v.cell_facets(cells)
+    positive = signed_measures(points, np.column_stack([facets, cells.ravel()])) > 0
+    np.testing.assert_array_equal(v.facet_sides(cells).ravel() == 0, positive)
