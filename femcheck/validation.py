@@ -6,18 +6,22 @@ do. A solver handed an invalid Problem would otherwise return NaNs, a singular-m
 traceback, or, worst, a plausible wrong answer (an inverted triangle silently flips the sign
 of its load; a free rigid-body mode makes iterative solvers drift).
 
-All checks are vectorised over elements, nodes and constrained dofs, so validating a mesh
-with a million dofs takes about a second. The module also holds the mesh-topology primitives
+All checks are vectorised over elements, nodes and constrained dofs: validating a mesh
+with a million dofs (1.9 million tetrahedra) takes about 5 s, 1.7 s of it the tangle check
+(sorting 7.7 million facets). The module also holds the mesh-topology primitives
 the checks need (signed measures, element facets, boundary facets); ``cases.meshes`` reuses
 them.
 
 Check order (the first failure is reported): array shapes → finite coordinates → cell
 indices → unreferenced nodes → duplicate nodes → degenerate elements → inverted elements →
-material → boundary groups → Dirichlet conditions, loads and probes → rigid-body motion.
+tangled (folded) elements → material → boundary groups → Dirichlet conditions, loads and
+probes → E within the range double precision can solve with these loads → rigid-body
+motion.
 """
 
 from __future__ import annotations
 
+import numbers
 from itertools import combinations
 
 import numpy as np
@@ -67,6 +71,11 @@ class DegenerateElement(ProblemError):
 
 class InvertedElement(ProblemError):
     """An element with negative signed area/volume (clockwise / left-handed node order)."""
+
+
+class TangledMesh(ProblemError):
+    """Elements that overlap (a folded mesh): two cells on the same side of the facet they
+    share, or a facet shared by more than two cells. ``indices`` lists the elements."""
 
 
 class InvalidMaterial(ProblemError):
@@ -203,10 +212,12 @@ def validate(
     _check_cell_indices(cells, len(points))
     _check_unreferenced(cells, len(points))
     _check_duplicates(points, duplicate_rtol)
-    _check_measures(points, cells, degenerate_rtol)
+    measures, longest = _check_measures(points, cells, degenerate_rtol)
+    _check_tangled(points, cells)
     _check_material(problem)
     _check_boundaries(problem, cells)
     _check_conditions_and_loads(problem)
+    _check_float_range(problem, points, measures, longest)
     _check_rigid_body_motion(problem, points, cells)
 
 
@@ -285,11 +296,15 @@ def _check_duplicates(points: np.ndarray, rtol: float) -> None:
         )
 
 
-def _check_measures(points: np.ndarray, cells: np.ndarray, rtol: float) -> None:
+def _check_measures(points: np.ndarray, cells: np.ndarray,
+                    rtol: float) -> tuple[np.ndarray, np.ndarray]:
+    """Reject degenerate and inverted elements; return the signed measures and longest
+    edges (the float-range check reuses them)."""
     dim = points.shape[1]
     measure = signed_measures(points, cells)
+    longest = longest_edges(points, cells)
     what = ("length", "area", "volume")[dim - 1]
-    degenerate = np.flatnonzero(np.abs(measure) <= rtol * longest_edges(points, cells) ** dim)
+    degenerate = np.flatnonzero(np.abs(measure) <= rtol * longest ** dim)
     if len(degenerate):
         e = degenerate[0]
         raise DegenerateElement(
@@ -299,9 +314,7 @@ def _check_measures(points: np.ndarray, cells: np.ndarray, rtol: float) -> None:
             f"degenerate elements: {_listed(degenerate)}",
             degenerate,
         )
-    if dim == 1:  # a 1D element has no orientation convention to violate
-        return
-    inverted = np.flatnonzero(measure < 0)
+    inverted = np.flatnonzero(measure < 0) if dim > 1 else []  # 1D: no orientation rule
     if len(inverted):
         e = inverted[0]
         order = "clockwise" if dim == 2 else "left-handed"
@@ -311,9 +324,83 @@ def _check_measures(points: np.ndarray, cells: np.ndarray, rtol: float) -> None:
             f"two). Inverted elements: {_listed(inverted)}",
             inverted,
         )
+    return measure, longest
+
+
+def facet_sides(cells: np.ndarray) -> np.ndarray:
+    """For a positively oriented cell, the side of facet k (its nodes sorted) on which the
+    omitted vertex k lies, as the parity (0/1) of the permutation taking the cell's vertex
+    order to (sorted facet, vertex k): (n_cells, d+1), no geometry needed.
+
+    The simplex (sorted facet, vertex k) has the cell's own vertices, so its signed measure
+    is the cell's times the sign of that permutation. Sorting the other vertices takes as
+    many swaps as their inversions; moving vertex k to the end takes d − k more.
+    """
+    n_vertices = cells.shape[1]
+    greater = cells[:, :, None] > cells[:, None, :]  # greater[c, i, j]: cell[i] > cell[j]
+    before = np.triu(np.ones((n_vertices, n_vertices), dtype=bool), 1)  # i < j
+    inversions = (greater & before).sum(axis=(1, 2))
+    # inversions involving vertex k: a later vertex smaller than it, an earlier one larger
+    with_k = ((greater & before).sum(axis=2)
+              + (greater.transpose(0, 2, 1) & before.T).sum(axis=2))
+    moves = n_vertices - 1 - np.arange(n_vertices)
+    return (inversions[:, None] - with_k + moves) % 2
+
+
+def _check_tangled(points: np.ndarray, cells: np.ndarray) -> None:
+    """Reject a folded mesh: every interior facet must separate its two cells.
+
+    Re-orienting inverted elements (as mesh-file loaders must, since node-order conventions
+    differ) hides a fold: the flipped cell gets a positive measure but still overlaps its
+    neighbour. In a valid mesh the vertices opposite a shared facet lie on opposite sides
+    of it; with both cells positively oriented (checked before this) the sides follow from
+    the vertex order alone (``facet_sides``), and equal sides mean the cells overlap. A
+    facet shared by 3+ cells is also an overlap. Overlaps between parts of the mesh that
+    share no facet are not detected.
+    """
+    dim = points.shape[1]
+    if dim == 1:  # intervals: a fold shows up as an inverted (negative-length) element
+        return
+    n_vertices = dim + 1
+    facets = cell_facets(cells)  # row c·(d+1) + k omits vertex k of cell c
+    keys = facet_keys(facets, len(points))
+    order = np.argsort(keys, kind="stable")
+    same = keys[order[1:]] == keys[order[:-1]]  # rows order[i], order[i+1]: one facet
+    crowded = np.flatnonzero(same[:-1] & same[1:])  # order[i..i+2]: one facet, 3+ cells
+    if len(crowded):
+        i = crowded[0]
+        elements = np.unique(order[np.add.outer(crowded, np.arange(3))] // n_vertices)
+        raise TangledMesh(
+            f"facet (nodes {facets[order[i]].tolist()}) is shared by 3 or more elements "
+            f"({', '.join(str(c) for c in order[i:i + 3] // n_vertices)}, …): they overlap. "
+            f"Elements on such facets: {_listed(elements)}", elements)
+    first, second = order[:-1][same], order[1:][same]
+    sides = facet_sides(cells).ravel()
+    folded = sides[first] == sides[second]
+    if folded.any():
+        pairs = np.column_stack([first, second])[folded] // n_vertices
+        elements = np.unique(pairs)
+        a, b = pairs[0]
+        raise TangledMesh(
+            f"elements {a} and {b} overlap: both lie on the same side of their shared facet "
+            f"(nodes {facets[first[folded][0]].tolist()}), so the mesh is folded (tangled); "
+            "re-orienting elements cannot fix that, move the nodes. Overlapping elements: "
+            f"{_listed(elements)}", elements)
+
+
+def _check_material_types(problem: Problem) -> None:
+    """E, ν, thickness and ρ must be real numbers: a string (``--param nu=abc``) or a bool
+    would otherwise fail inside numpy with a message that names nothing."""
+    material = problem.material
+    for name in ("E", "nu", "thickness", "rho"):
+        value = getattr(material, name)
+        if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)):
+            raise InvalidMaterial(f"material {name} = {value!r} ({type(value).__name__}) "
+                                  "must be a real number", name)
 
 
 def _check_material(problem: Problem) -> None:
+    _check_material_types(problem)
     material, dim = problem.material, problem.dim
 
     def positive(name: str, value: float, meaning: str) -> None:
@@ -485,6 +572,145 @@ def _check_dirichlet_conflicts(dofs: np.ndarray, values: np.ndarray, owners: np.
 
 
 # --------------------------------------------------------------------------------------
+# Float range: E, loads and prescribed values a double-precision solve can represent
+
+# Every scale of the solve (K's entries, loads, displacements, reactions, energies) must
+# have a normal square: the harness and the solvers form sums of squares (norms, error
+# norms, energies). 1e10 is the allowance for what the order-of-magnitude estimates below
+# leave out (slenderness, mesh-size ratios, sums over nodes).
+SCALE_ALLOWANCE = 1e10
+SMALLEST_SCALE = float(np.sqrt(np.finfo(float).tiny)) * SCALE_ALLOWANCE  # ≈ 1.5e-144
+LARGEST_SCALE = float(np.sqrt(np.finfo(float).max)) / SCALE_ALLOWANCE   # ≈ 1.3e144
+
+
+def _facet_measures(points: np.ndarray, facets: np.ndarray) -> np.ndarray:
+    """Length (2D) or area (3D) of each facet; 1 for the point facets of 1D."""
+    facets = np.asarray(facets, dtype=np.int64)
+    if points.shape[1] == 1:
+        return np.ones(len(facets))
+    edges = points[facets[:, 1:]] - points[facets[:, :1]]
+    if points.shape[1] == 2:
+        return np.linalg.norm(edges[:, 0], axis=1)
+    return 0.5 * np.linalg.norm(np.cross(edges[:, 0], edges[:, 1]), axis=1)
+
+
+def _largest(values) -> float:
+    values = np.abs(np.asarray(values, dtype=float))
+    return float(values.max()) if values.size else 0.0
+
+
+def solve_scales(problem: Problem, measures: np.ndarray | None = None,
+                 longest: np.ndarray | None = None) -> dict[str, np.float64]:
+    """Order-of-magnitude scales of the solve at the Problem's E (``measures`` and
+    ``longest`` edges of the cells are computed unless given).
+
+    K's entries are ~ (λ+2μ)·h^(d−2) (largest) and μ·h^(d−2) (smallest) per unit
+    thickness; the applied force F (tractions × boundary measure, body forces × volume,
+    point loads) gives displacements F/k and energies F²/k; prescribed values ū give
+    reactions k·ū and energies k·ū². numpy floats: an overflow is inf, not an exception.
+    """
+    material, dim, mesh = problem.material, problem.dim, problem.mesh
+    E, nu = np.float64(material.E), np.float64(material.nu)
+    t = np.float64(material.thickness) if dim < 3 else 1.0  # 1D: the cross-section area
+    points, cells = mesh.points, mesh.cells
+    edges = longest_edges(points, cells) if longest is None else longest
+    sizes = (edges.min() ** (dim - 2), edges.max() ** (dim - 2))
+    lam, mu = E * nu / ((1 + nu) * (1 - 2 * nu)), E / (2 * (1 + nu))
+    k_large, k_small = (lam + 2 * mu) * t * max(sizes), mu * t * min(sizes)
+    n, on = mesh.n_nodes, mesh.boundary_nodes  # only a group's nodes are read from its field
+    force = np.float64(sum(
+        _largest(np.broadcast_to(tr.values, (n, dim))[on(tr.boundary)])
+        * _facet_measures(points, mesh.boundaries[tr.boundary]).sum()
+        for tr in problem.tractions) * t)
+    volume = np.abs(signed_measures(points, cells) if measures is None else measures).sum()
+    force += sum(_largest(b.values) for b in problem.body_forces) * volume * t
+    force += sum(_largest(p.force) for p in problem.point_loads)
+    prescribed = np.float64(max(
+        (_largest(np.asarray(d.values)[np.ix_(on(d.boundary), list(d.components))])
+         for d in problem.dirichlet if d.values is not None), default=0.0))
+    return {
+        "the stiffness matrix entries": k_large,
+        "the smallest stiffness matrix entries": k_small,
+        "the displacement under the applied loads": force / k_small,
+        "the strain energy of the applied loads": force * force / k_small,
+        "the reactions to the prescribed displacements": k_large * prescribed,
+        "the strain energy of the prescribed displacements": k_large * prescribed**2,
+        "the applied force": force,
+        "the prescribed displacements": prescribed,
+    }
+
+
+# How each scale of ``solve_scales`` varies with E when the loads are fixed (E^power).
+# Prescribed values are left out: a case may derive them from E (the cantilever's exact
+# clamp displacement is ∝ 1/E), so their E-dependence is not known here.
+E_POWERS = {"the stiffness matrix entries": 1, "the smallest stiffness matrix entries": 1,
+            "the displacement under the applied loads": -1,
+            "the strain energy of the applied loads": -1}
+
+
+def _in_range(value: float) -> bool:
+    return value == 0.0 or SMALLEST_SCALE <= value <= LARGEST_SCALE
+
+
+def usable_E_range(problem: Problem) -> tuple[float, float]:
+    """The Young's moduli for which the stiffness and the load-driven scales of
+    ``solve_scales`` stay within [SMALLEST_SCALE, LARGEST_SCALE], loads fixed; (inf, 0)
+    if none does."""
+    mesh = problem.mesh
+    low, high = 0.0, np.inf
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        scales = solve_scales(problem)
+        for what, power in E_POWERS.items():
+            per_unit_E = scales[what] / np.float64(problem.material.E) ** power
+            if per_unit_E == 0.0:
+                continue
+            # per_unit_E · E^power within [smallest, largest] ⇔ E between these two
+            ends = sorted([(SMALLEST_SCALE / per_unit_E) ** power,
+                           (LARGEST_SCALE / per_unit_E) ** power])
+            if not np.isfinite(per_unit_E):
+                ends = [np.inf, 0.0]
+            low, high = max(low, ends[0]), min(high, ends[1])
+    return (float(low), float(high)) if low <= high else (np.inf, 0.0)
+
+
+def _check_float_range(problem: Problem, points: np.ndarray, measures: np.ndarray,
+                       longest: np.ndarray) -> None:
+    """E (with these loads, prescribed values and this mesh) must give a solve whose
+    numbers double precision represents: E = 1e-300 would overflow the displacements,
+    E = 1e300 the stiffness. E is named before the prescribed values: a case may derive
+    them from E (the cantilever's clamp)."""
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        scales = solve_scales(problem, measures, longest)
+    E = float(problem.material.E)
+    bounds = (f"[{SMALLEST_SCALE:.1e}, {LARGEST_SCALE:.1e}] (the scales whose squares are "
+              "normal doubles)")
+    force = scales["the applied force"]
+    if not _in_range(force):  # no E can help: the loads themselves are out of range
+        raise InvalidLoad(f"the applied force (~{force:.1e} in all) is outside {bounds}; "
+                          "rescale the units")
+    for what in E_POWERS:
+        if not _in_range(scales[what]):
+            low, high = usable_E_range(problem)
+            usable = (f"Usable E with these loads: [{low:.1e}, {high:.1e}]" if low <= high
+                      else "no E is usable with these loads")
+            raise InvalidMaterial(
+                f"material E = {E!r} is too {'small' if E < low else 'large'} for double "
+                f"precision with these loads and this mesh: {what} would be "
+                f"~{scales[what]:.1e}, outside {bounds}. {usable}; or rescale the units", "E")
+    for what in ("the reactions to the prescribed displacements",
+                 "the strain energy of the prescribed displacements"):
+        if not _in_range(scales[what]):
+            raise InvalidMaterial(
+                f"material E = {E!r} with prescribed displacements up to "
+                f"{scales['the prescribed displacements']:.1e}: {what} would be "
+                f"~{scales[what]:.1e}, outside {bounds}; rescale the units", "E")
+    prescribed = scales["the prescribed displacements"]
+    if not _in_range(prescribed):
+        raise InvalidLoad(f"the prescribed displacements (up to ~{prescribed:.1e}) are "
+                          f"outside {bounds}; rescale the units")
+
+
+# --------------------------------------------------------------------------------------
 # Rigid-body motion
 
 
@@ -637,9 +863,10 @@ def describe_motions(null_space: np.ndarray, names: list[str], tol: float = 1e-6
 __all__ = [
     "ProblemError", "InvalidMeshShape", "NonFiniteCoordinates", "MissingNode",
     "UnreferencedNodes", "DuplicateNodes", "DegenerateElement", "InvertedElement",
-    "InvalidMaterial", "InvalidPlaneMode", "UnknownBoundary", "EmptyBoundary",
+    "TangledMesh", "InvalidMaterial", "InvalidPlaneMode", "UnknownBoundary", "EmptyBoundary",
     "InvalidFacets", "NotBoundaryFacet", "InvalidCondition", "ConflictingDirichlet",
-    "InvalidLoad", "InvalidProbe", "RigidBodyMotion", "validate", "signed_measures",
-    "longest_edges", "cell_facets", "facet_keys", "boundary_facets", "rigid_body_modes",
-    "rigid_body_mode_names", "describe_motions", "free_rigid_body_motions",
+    "InvalidLoad", "InvalidProbe", "RigidBodyMotion", "validate", "usable_E_range",
+    "solve_scales", "signed_measures", "longest_edges", "cell_facets", "facet_keys",
+    "facet_sides", "boundary_facets", "rigid_body_modes", "rigid_body_mode_names",
+    "describe_motions", "free_rigid_body_motions",
 ]
