@@ -98,8 +98,9 @@ def check_problems_build(case_names: list[str], levels: list[int] | None, params
     for path in case_files:
         try:
             cases.load_case(path)
-        except Exception as error:
-            raise UsageError(f"--case-file {path}: {_input_error(error)}") from None
+        except Exception as error:  # a CaseFileError's message starts with its file already
+            named = getattr(error, "path", None) is not None
+            raise UsageError(("" if named else f"--case-file {path}: ") + _input_error(error)) from None
 
 
 def _input_error(error: Exception) -> str:
