@@ -20,10 +20,10 @@ def locate_facets(candidates: np.ndarray, wanted: np.ndarray, n_nodes: int, grou
     group and the facet (it means the group's facets are not facets of this mesh). Under
     MPI a rank holds only some facets, so callers pass ``require_all=False`` there.
     """
-    candidate_keys = facet_keys(np.reshape(candidates, (len(candidates), -1)), n_nodes)
-    wanted_keys = facet_keys(np.reshape(wanted, (len(wanted), -1)), n_nodes)
-    if len(candidate_keys) == 0:
-        found, position, order = np.zeros(len(wanted_keys), bool), np.zeros(0, int), np.zeros(0, int)
+    candidate_keys = facet_keys(_as_rows(candidates), n_nodes)
+    wanted_keys = facet_keys(_as_rows(wanted), n_nodes)
+    if len(candidate_keys) == 0:  # e.g. an MPI rank that holds no cells
+        found, position, order = np.zeros(len(wanted_keys), bool), np.zeros(len(wanted_keys), int), np.zeros(1, int)
     else:
         order = np.argsort(candidate_keys)
         position = np.minimum(np.searchsorted(candidate_keys, wanted_keys, sorter=order), len(order) - 1)
@@ -32,6 +32,16 @@ def locate_facets(candidates: np.ndarray, wanted: np.ndarray, n_nodes: int, grou
         missing = np.asarray(wanted)[np.flatnonzero(~found)[0]]
         raise ValueError(f"boundary group {group!r}: facet with nodes {missing.tolist()} is not a mesh facet")
     return np.sort(order[position[found]])
+
+
+def _as_rows(facets: np.ndarray) -> np.ndarray:
+    """Facets as node rows; a 1D mesh's facets may come as a flat array of single nodes.
+
+    Not ``reshape(len, -1)``: an MPI rank without cells holds a (0, k) array, whose
+    width -1 cannot be inferred.
+    """
+    facets = np.asarray(facets)
+    return facets if facets.ndim == 2 else facets.reshape(-1, 1)
 
 
 def rigid_body_modes(points: np.ndarray, centre: np.ndarray | None = None) -> np.ndarray:
