@@ -15,7 +15,7 @@ import sys
 import traceback
 
 from femcheck.problem import build_problem
-from femcheck.solution import failed, save_solution
+from femcheck.solution import Solution, failed, save_solution
 
 from . import get_adapter
 
@@ -33,7 +33,11 @@ def run_job(job: dict):
         ok, reason = adapter.can_solve(problem)
         if not ok:
             return failed(adapter.name, problem.name, problem.level, reason, status="skipped")
-        return adapter.solve(problem, job.get("options", {}))
+        solution = adapter.solve(problem, job.get("options", {}))
+        if not isinstance(solution, Solution):  # it could not even be written: say what it was
+            return failed(job["adapter"], case, level, f"{job['adapter']}: solve() returned a "
+                          f"{type(solution).__name__}, expected a femcheck Solution")
+        return solution
     except Exception as error:
         traceback.print_exc()
         return failed(job["adapter"], case, level, f"{type(error).__name__}: {error}")

@@ -18,6 +18,7 @@ from typing import Callable
 
 import numpy as np
 
+from femcheck.admission import admit
 from femcheck.cache import ResultCache, result_key
 from femcheck.problem import Problem, build_problem
 from femcheck.solution import Solution, failed
@@ -138,11 +139,11 @@ def _solve_one(name, problem, spec, selection, cache, get_adapter, run_isolated)
         options = selection.options.get(name, {})
         key = result_key(name, spec, options, n_ranks)
         hit = cache.get(key)
-        if hit is not None:
+        if hit is not None and admit(hit, problem, name).ok:  # an entry that fails admission is a miss
             hit.extra.update(cached=True, cache_key=key)
             return hit
         started = time.perf_counter()
-        solution = run_isolated(name, spec, options, timeout=selection.timeout, n_ranks=n_ranks)
+        solution = admit(run_isolated(name, spec, options, timeout=selection.timeout, n_ranks=n_ranks), problem, name)
         solution.timings.setdefault("wall", time.perf_counter() - started)
         cache.put(key, solution)
         solution.extra["cache_key"] = key
