@@ -27,9 +27,20 @@ def get_adapter(name: str) -> Adapter:
     if name in ADAPTERS:
         return ADAPTERS[name]()
     if ":" in name:
-        module, _, attribute = name.partition(":")
-        return getattr(importlib.import_module(module), attribute)()
+        return load_adapter_class(name)()
     raise KeyError(f"unknown adapter {name!r}; valid: {', '.join(ADAPTERS)} (or 'module:Class')")
+
+
+def load_adapter_class(name: str) -> type[Adapter]:
+    """The Adapter subclass at the import string "module:Class" (this imports user code:
+    the harness does it only in a child process, see adapters.isolation.describe_adapter)."""
+    module, _, attribute = name.partition(":")
+    if not module or not attribute:
+        raise ValueError(f"adapter {name!r}: expected 'module:Class'")
+    found = getattr(importlib.import_module(module), attribute)
+    if not (isinstance(found, type) and issubclass(found, Adapter)):
+        raise TypeError(f"{name} is {found!r}, not a subclass of adapters.base.Adapter")
+    return found
 
 
 def run_isolated(*args, **kwargs):
@@ -39,4 +50,4 @@ def run_isolated(*args, **kwargs):
     return run(*args, **kwargs)
 
 
-__all__ = ["ADAPTERS", "Adapter", "get_adapter", "run_isolated"]
+__all__ = ["ADAPTERS", "Adapter", "get_adapter", "load_adapter_class", "run_isolated"]

@@ -17,11 +17,12 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from femcheck.solution import Solution, failed, load_solution
 
-from .base import WORKER_FLAG
+from .base import WORKER_FLAG, Adapter
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 STDERR_TAIL_CHARS = 2000
@@ -58,15 +59,28 @@ def child_environment(parent: os._Environ | dict) -> dict:
             and not key.startswith(("OMPI_MCA_ess", "OMPI_MCA_orte_ess", "OMPI_MCA_pmix"))}
 
 
+def worker_environment() -> dict:
+    """The environment of an isolated child.
+
+    PYTHONPATH: the repository root first, then the harness's current directory (so
+    ``--adapters mine:MyFem`` finds ``./mine.py``, as ``python -m`` would), then the user's
+    PYTHONPATH. The project's packages win: a stray ``cases.py`` or ``reference/`` in the
+    current directory must not replace the oracle or the case definitions being judged.
+    """
+    env = child_environment(os.environ)
+    env[WORKER_FLAG] = "1"
+    env["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(filter(None, [str(REPO_ROOT), os.getcwd(),
+                                                                     env.get("PYTHONPATH")])))
+    return env
+
+
 def _run_child(adapter, spec, options, timeout, n_ranks, folder: Path, case, level) -> Solution:
     out = folder / "solution.npz"
     job = folder / "job.json"
     job.write_text(json.dumps({"adapter": adapter, "spec": spec, "options": options,
                                "out": str(out), "mpi": n_ranks > 1}))
     command = [sys.executable, "-m", "adapters.worker", str(job)]
-    env = child_environment(os.environ)
-    env[WORKER_FLAG] = "1"
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH")]))
+    env = worker_environment()
     if n_ranks > 1:
         command = ["mpirun", "-n", str(n_ranks), "--oversubscribe"] + command
         env.update(OMP_NUM_THREADS="1", OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
@@ -77,8 +91,10 @@ def _run_child(adapter, spec, options, timeout, n_ranks, folder: Path, case, lev
                                  start_new_session=True)  # its own process group, to kill it whole
         try:
             returncode = child.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            _kill_group(child)
+        except BaseException as interruption:  # the timeout, or Ctrl-C / SIGTERM of the harness
+            _kill_group(child)  # before the temporary folder goes: the child would recreate it
+            if not isinstance(interruption, subprocess.TimeoutExpired):
+                raise
             wall = time.perf_counter() - start
             reason = f"timed out after {timeout:g} s" + _tail(stderr_path)
             solution = failed(adapter, case, level, reason, status="timeout")
@@ -123,4 +139,125 @@ def _describe_exit(returncode: int) -> str:
 
 def _tail(path: Path) -> str:
     text = path.read_text(errors="replace").strip() if path.exists() else ""
+    return f"; stderr tail: …{text[-STDERR_TAIL_CHARS:]}" if text else ""
+
+
+# ---------------------------------------------------------------- a user's adapter, from outside
+
+
+class AdapterCallFailed(Exception):
+    """A call into a user's adapter (import, available()) that timed out or raised."""
+
+    def __init__(self, message: str, status: str = "failed"):
+        super().__init__(message)
+        self.status = status
+
+
+@dataclass
+class AdapterDescription:
+    """What a child process found out about a "module:Class" adapter."""
+
+    imported: bool
+    error: str = ""
+    name: str = ""
+    capabilities: frozenset[str] = frozenset()
+    own_can_solve: bool = False
+    module_file: str = ""  # where the class's module was found (for the cache's code hash)
+    available: tuple[bool, str] | None = None  # None: not asked, or no answer in time
+    available_error: str = ""
+
+
+def describe_adapter(adapter: str, timeout: float, call_available: bool = True) -> AdapterDescription:
+    """Import ``adapter`` ("module:Class") in a child process and report what it is.
+
+    Importing a user's module runs user code: a hang, a crash or an import error there
+    must not become the harness's own, so it happens in a child, killed (with its process
+    group) after ``timeout`` seconds.
+    """
+    from .worker import DESCRIBE_MARK
+
+    command = [sys.executable, "-m", "adapters.worker", "--describe", adapter]
+    command += ["--available"] if call_available else []
+    child = subprocess.Popen(command, cwd=REPO_ROOT, env=worker_environment(), stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True, start_new_session=True)
+    timed_out = False
+    try:
+        stdout, stderr = child.communicate(timeout=timeout)
+    except BaseException as interruption:
+        _kill_group(child)
+        if not isinstance(interruption, subprocess.TimeoutExpired):
+            raise
+        stdout, stderr = child.communicate()
+        timed_out = True
+    records = {}
+    for line in stdout.splitlines():
+        if line.startswith(DESCRIBE_MARK):
+            records |= json.loads(line.removeprefix(DESCRIBE_MARK))
+    if not records.get("imported"):
+        if records.get("error"):
+            error = records["error"]
+        elif timed_out:
+            error = f"importing it took more than {timeout:g} s"
+        else:
+            error = f"the import child {_describe_exit(child.returncode)}" + _tail_text(stderr)
+        return AdapterDescription(imported=False, error=error)
+    available = records.get("available")
+    return AdapterDescription(
+        imported=True, name=records["name"], capabilities=frozenset(records["capabilities"]),
+        own_can_solve=records["own_can_solve"], module_file=records.get("module_file", ""), available=tuple(available) if available else None,
+        available_error=records.get("available_error", ""))
+
+
+class DescribedAdapter(Adapter):
+    """A user's "module:Class" adapter as the harness sees it, without importing it.
+
+    Capabilities and available() come from ``describe_adapter`` (a child bounded by the
+    timeout); an adapter with its own can_solve() has it called in the isolated worker
+    (bounded by the run's timeout) instead of here. It is solved through run_isolated only.
+    """
+
+    def __init__(self, adapter: str, timeout: float):
+        self.import_string, self.timeout = adapter, timeout
+        self.description = describe_adapter(adapter, timeout)
+        if not self.description.imported:
+            raise AdapterCallFailed(f"{adapter}: cannot be imported: {self.description.error}")
+        self.name = self.description.name
+        self.capabilities = self.description.capabilities
+
+    def available(self) -> tuple[bool, str]:
+        if self.description.available_error:
+            raise AdapterCallFailed(f"{self.import_string}: available() raised {self.description.available_error}")
+        if self.description.available is None:
+            raise AdapterCallFailed(f"{self.import_string}: available() did not return within "
+                                    f"{self.timeout:g} s", status="timeout")
+        return self.description.available
+
+    def can_solve(self, problem) -> tuple[bool, str]:
+        if self.description.own_can_solve:
+            return True, ""  # asked in the isolated child, under the timeout
+        return super().can_solve(problem)
+
+    def solve(self, problem, options):
+        raise NotImplementedError(f"{self.import_string} is solved through run_isolated only")
+
+
+def guarded_adapters(timeout: float):
+    """get_adapter for the harness: registered adapters as they are (the project's own
+    code), "module:Class" ones as DescribedAdapter, each described once per run."""
+    from . import ADAPTERS, get_adapter
+
+    described: dict[str, Adapter] = {}
+
+    def get(name: str) -> Adapter:
+        if name in ADAPTERS:
+            return get_adapter(name)
+        if name not in described:
+            described[name] = DescribedAdapter(name, timeout)
+        return described[name]
+
+    return get
+
+
+def _tail_text(text: str) -> str:
+    text = text.strip()
     return f"; stderr tail: …{text[-STDERR_TAIL_CHARS:]}" if text else ""

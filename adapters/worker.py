@@ -1,4 +1,6 @@
-"""The isolated child: ``python -m adapters.worker <job.json>`` (every MPI rank runs it).
+"""The isolated child: ``python -m adapters.worker <job.json>`` (every MPI rank runs it),
+or ``python -m adapters.worker --describe module:Class [--available]`` (what the harness
+needs to know of a user's adapter without importing it itself).
 
 The job names the adapter, the Problem factory ("module:function" + args/kwargs), the
 options and the output path. Whatever happens, rank 0 tries to write a Solution: an
@@ -43,7 +45,42 @@ def run_job(job: dict):
         return failed(job["adapter"], case, level, f"{type(error).__name__}: {error}")
 
 
+def describe(name: str, call_available: bool) -> None:
+    """Print what the harness needs to know of adapter ``name``, as JSON lines.
+
+    First the import (its class's name, capabilities and whether it has its own
+    can_solve), then, when asked, available()'s answer: a parent whose timeout strikes
+    inside available() still knows that the import worked.
+    """
+    from .base import Adapter
+
+    try:
+        adapter = get_adapter(name)
+    except (Exception, SystemExit) as error:  # user code: a SyntaxError or sys.exit() too
+        _say({"imported": False, "error": f"{type(error).__name__}: {error}"})
+        return
+    _say({"imported": True, "name": str(adapter.name or name), "capabilities": sorted(adapter.capabilities),
+          "own_can_solve": type(adapter).can_solve is not Adapter.can_solve,
+          "module_file": str(getattr(sys.modules[type(adapter).__module__], "__file__", None) or "")})
+    if call_available:
+        try:
+            ok, why = adapter.available()
+            _say({"available": [bool(ok), str(why)]})
+        except (Exception, SystemExit) as error:
+            _say({"available_error": f"{type(error).__name__}: {error}"})
+
+
+DESCRIBE_MARK = "femcheck-describe:"  # user code may print to stdout too
+
+
+def _say(record: dict) -> None:
+    print(DESCRIBE_MARK + json.dumps(record), flush=True)
+
+
 def main(argv: list[str]) -> int:
+    if argv[0] == "--describe":
+        describe(argv[1], call_available="--available" in argv[2:])
+        return 0
     job = json.loads(open(argv[0]).read())
     mpi = job.get("mpi", False)
     comm = None

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 import time
 from pathlib import Path
@@ -72,8 +73,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--cases", help="comma-separated case names (default: every built-in case)")
     run.add_argument("--case-file", action="append", default=[], metavar="JSON",
                      help="a case loaded from a mesh file description (repeatable; see cases/mesh_file.py)")
-    run.add_argument("--adapters", help="comma-separated adapter names, or 'module:Class' of your own "
-                     "(default: every adapter)")
+    run.add_argument("--adapters", help="comma-separated adapter names, or 'module:Class' of your own, "
+                     "imported from the femcheck repository, the current directory or PYTHONPATH, "
+                     "in that order (default: every adapter)")
     run.add_argument("--levels", help="comma-separated refinement levels (default: each case's own)")
     run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                      help="a case parameter applied to every selected case (repeatable)")
@@ -124,7 +126,7 @@ def command_run(args: argparse.Namespace) -> int:
     import cases
     from adapters import ADAPTERS
 
-    from femcheck.harness import run_suite
+    from femcheck.harness import UnusableFolder
 
     case_names = _split(args.cases)
     if case_names is None:
@@ -140,6 +142,8 @@ def command_run(args: argparse.Namespace) -> int:
     if unknown:
         raise UsageError(f"unknown adapter(s) {', '.join(unknown)}; valid: {', '.join(ADAPTERS)} "
                          "or a 'module:Class' import string of your own adapter")
+    if args.timeout <= 0:
+        raise UsageError("--timeout must be positive")
     if "reference" not in adapter_names:
         print("femcheck: note: without the reference adapter there is no oracle to compare with",
               file=sys.stderr)
@@ -153,13 +157,42 @@ def command_run(args: argparse.Namespace) -> int:
         raise UsageError("--fit-levels needs at least 2 levels to fit a slope")
     if args.ranks < 1:
         raise UsageError("--ranks must be at least 1")
-    if args.timeout <= 0:
-        raise UsageError("--timeout must be positive")
     if args.solver not in (None, "direct", "iterative", "auto"):
         raise UsageError(f"--solver must be direct, iterative or auto, got {args.solver!r}")
     options = {name: {"solver": args.solver} for name in adapter_names} if args.solver else {}
+    check_user_adapters_import(adapter_names, args.timeout)
     report_dir = args.report_dir or Path("reports") / time.strftime("%Y%m%d-%H%M%S")
-    result, index = run_suite(
+    try:
+        result, index = _run_suite(args, case_names, adapter_names, levels, options, report_dir)
+    except UnusableFolder as error:  # found before anything was solved
+        raise UsageError(f"--{error.kind}-dir: {error}") from None
+    from femcheck.report import verdict_line
+
+    failed = result.failures
+    print(f"\nfemcheck: {verdict_line(result)}\nreport: {index.parent / 'index.html'}")
+    for check in failed:
+        print(f"  FAILED {check['name']}: {check['message']}")
+    return EXIT_PASS if not failed else EXIT_FAIL
+
+
+def check_user_adapters_import(adapter_names: list[str], timeout: float) -> None:
+    """Every "module:Class" adapter imports and is an Adapter, else a usage error naming
+    the ImportError. The import runs user code, so it is tried in a child process."""
+    from adapters.isolation import describe_adapter
+
+    for name in adapter_names:
+        if ":" not in name:
+            continue
+        found = describe_adapter(name, timeout, call_available=False)
+        if not found.imported:
+            raise UsageError(f"--adapters {name}: cannot import it: {found.error} (modules are looked up "
+                             "in the femcheck repository, then in the current directory, then on PYTHONPATH)")
+
+
+def _run_suite(args, case_names, adapter_names, levels, options, report_dir):
+    from femcheck.harness import run_suite
+
+    return run_suite(
         case_names=case_names,
         case_files=[Path(p) for p in args.case_file],
         adapter_names=adapter_names,
@@ -176,16 +209,11 @@ def command_run(args: argparse.Namespace) -> int:
         cache_dir=args.cache_dir,
         fit_levels=args.fit_levels,
     )
-    from femcheck.report import verdict_line
-
-    failed = result.failures
-    print(f"\nfemcheck: {verdict_line(result)}\nreport: {index.parent / 'index.html'}")
-    for check in failed:
-        print(f"  FAILED {check['name']}: {check['message']}")
-    return EXIT_PASS if not failed else EXIT_FAIL
 
 
 def main(argv: list[str] | None = None) -> int:
+    from femcheck.harness import Interrupted
+
     parser = build_parser()
     args = parser.parse_args(argv)  # argparse itself exits 2 on a usage error
     try:
@@ -200,6 +228,11 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as error:
         print(f"femcheck: error: {error}", file=sys.stderr)
         return EXIT_USAGE
+    except (KeyboardInterrupt, Interrupted) as interruption:
+        # the running child was killed with its process group, temporary folders removed
+        signum = getattr(interruption, "signum", signal.SIGINT)
+        print(f"\nfemcheck: interrupted by {signal.Signals(signum).name}; no report written", file=sys.stderr)
+        return 128 + signum
 
 
 if __name__ == "__main__":

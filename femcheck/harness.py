@@ -7,7 +7,11 @@ checks (with the per-case check declarations in cases/checks.py) and report.
 
 from __future__ import annotations
 
+import contextlib
+import shutil
+import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -164,15 +168,90 @@ def run_suite(
         timeout=timeout, options=options or {}, params=params or {}, case_files=[str(p) for p in case_files],
     )
     cache = ResultCache(cache_dir, enabled=use_cache) if cache_dir else ResultCache(enabled=use_cache)
-    progress = Progress(len(planned_runs(selection)) * len(selection.adapters), quiet)
-    runs = solve_all(selection, cache, progress)
-    rows = [row for run in runs for row in analyse_run(run, cache)]
-    convergence = convergence_studies(rows, fit_levels)
-    checks = evaluate_checks(runs, rows, convergence, baseline_dir or DEFAULT_BASELINE_DIR, update_baselines)
-    diagnose_differences(runs, rows, checks)
-    env = environment.machine() | {f"version {k}": v for k, v in environment.library_versions().items()}
-    result = RunResult(selection, runs, rows, convergence, checks, env, time.perf_counter() - started)
-    from femcheck.report import write_report
+    baseline_dir = check_baseline_folder(Path(baseline_dir or DEFAULT_BASELINE_DIR))
+    staging = stage_report(Path(report_dir))
+    try:
+        with interrupts_raised():
+            progress = Progress(len(planned_runs(selection)) * len(selection.adapters), quiet)
+            runs = solve_all(selection, cache, progress)
+            rows = [row for run in runs for row in analyse_run(run, cache)]
+            convergence = convergence_studies(rows, fit_levels)
+            checks = evaluate_checks(runs, rows, convergence, baseline_dir, update_baselines)
+            diagnose_differences(runs, rows, checks)
+            env = environment.machine() | {f"version {k}": v for k, v in environment.library_versions().items()}
+            result = RunResult(selection, runs, rows, convergence, checks, env, time.perf_counter() - started)
+            from femcheck.report import write_report
 
-    index = write_report(result, Path(report_dir))
+            index = write_report(result, Path(report_dir), staging)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)  # gone already unless the run died
     return result, index
+
+
+class UnusableFolder(ValueError):
+    """A report or baseline folder that cannot be used (the message names it and why)."""
+
+    def __init__(self, kind: str, message: str):
+        super().__init__(message)
+        self.kind = kind  # "report" or "baseline"
+
+
+class Interrupted(BaseException):
+    """The harness got SIGTERM (SIGINT arrives as KeyboardInterrupt).
+
+    A BaseException, like KeyboardInterrupt, so that no ``except Exception`` that keeps
+    the run going past one adapter's failure swallows it."""
+
+    def __init__(self, signum: int):
+        super().__init__(f"interrupted by {signal.Signals(signum).name}")
+        self.signum = signum
+
+
+def stage_report(folder: Path) -> Path:
+    """The report's staging folder, checked writable before anything is solved."""
+    from femcheck.report import stage_report_folder
+
+    try:
+        return stage_report_folder(folder)
+    except OSError as error:
+        raise UnusableFolder("report", f"report folder {folder} cannot be written: "
+                             f"{error.strerror or error}{_path_of(error)}") from None
+
+
+def check_baseline_folder(folder: Path) -> Path:
+    """``folder`` when it is a folder or a path that can become one.
+
+    A file there (or above it) used to make every baseline "missing" without a word,
+    which switched the regression checks off.
+    """
+    for path in (folder, *folder.parents):
+        if path.exists():
+            if not path.is_dir():
+                what = "is a file" if path == folder else f"lies under {path}, which is a file"
+                raise UnusableFolder("baseline", f"baseline folder {folder} {what}; expected a folder of <case>.json baselines")
+            return folder
+    return folder
+
+
+def _path_of(error: OSError) -> str:
+    return f" ({error.filename})" if error.filename else ""
+
+
+@contextlib.contextmanager
+def interrupts_raised():
+    """SIGTERM raises Interrupted (as SIGINT raises KeyboardInterrupt) while the run lasts.
+
+    Raising, not exiting, unwinds the run: the isolated child being waited for is killed
+    with its process group and every temporary folder is removed on the way out.
+    """
+    def raise_interrupted(signum, frame):
+        raise Interrupted(signum)
+
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers can only be set from the main thread
+        return
+    previous = signal.signal(signal.SIGTERM, raise_interrupted)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)

@@ -15,6 +15,8 @@ import base64
 import html
 import json
 import math
+import os
+import shutil
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -27,9 +29,60 @@ NORMS = ("l2", "h1", "energy")
 PHASES = ("mesh", "assembly", "solve", "postprocess")
 
 
-def write_report(result: RunResult, folder: Path) -> Path:
-    """Write every report file into folder; returns the path of index.md."""
-    folder.mkdir(parents=True, exist_ok=True)
+def stage_report_folder(folder: Path) -> Path:
+    """The staging folder the report of ``folder`` is written to, made and test-written now.
+
+    Called before anything is solved, so a report folder that is a file, lies under a
+    file or cannot be written stops the run at once (OSError/NotADirectoryError naming
+    the path) instead of losing the report at the end. The staging folder sits beside
+    the target (same file system, so the final rename is atomic) and its name says it is
+    incomplete.
+    """
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise NotADirectoryError(f"report folder {folder} is a file, expected a folder or a new path")
+    staging = folder.parent / f".{folder.name}.partial-{os.getpid()}"
+    staging.mkdir(parents=True, exist_ok=True)
+    probe = staging / ".write-test"
+    probe.write_text("")
+    probe.unlink()
+    return staging
+
+
+def publish_report_folder(staging: Path, folder: Path) -> None:
+    """Move the finished ``staging`` folder to ``folder``, replacing an earlier report there.
+
+    A reader finds either the old complete report or the new complete one under
+    ``folder``, never a half-written one.
+    """
+    if folder.exists():
+        previous = folder.parent / f".{folder.name}.previous-{os.getpid()}"
+        folder.rename(previous)
+        staging.rename(folder)
+        shutil.rmtree(previous, ignore_errors=True)
+    else:
+        staging.rename(folder)
+
+
+def write_report(result: RunResult, folder: Path, staging: Path | None = None) -> Path:
+    """Write every report file into ``folder``; returns the path of index.md.
+
+    Everything is written into a staging folder (``stage_report_folder``; given when the
+    caller checked it before solving) that is renamed to ``folder`` once complete; a
+    failure removes the staging folder and leaves any earlier report untouched.
+    """
+    folder = Path(folder)
+    staging = staging or stage_report_folder(folder)
+    try:
+        _write_report_files(result, staging)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    publish_report_folder(staging, folder)
+    return folder / "index.md"
+
+
+def _write_report_files(result: RunResult, folder: Path) -> None:
     rows = pd.DataFrame(result.rows)
     convergence = pd.DataFrame(result.convergence)
     rows.to_csv(folder / "results.csv", index=False)
@@ -43,7 +96,6 @@ def write_report(result: RunResult, folder: Path) -> Path:
     markdown = render_markdown(result, rows, convergence, plots)
     (folder / "index.md").write_text(markdown)
     (folder / "index.html").write_text(render_html(result, rows, convergence, plots, folder))
-    return folder / "index.md"
 
 
 def _jsonable(value):

@@ -99,8 +99,9 @@ def solve_all(
     progress: Callable[[str], None] = lambda message: None,
 ) -> list[CaseLevel]:
     """Solve every (case, level, adapter) of the selection; never raises for one of them."""
-    from adapters import get_adapter
-    from adapters.isolation import run_isolated
+    from adapters.isolation import guarded_adapters, run_isolated
+
+    get_adapter = guarded_adapters(selection.timeout)  # a user's adapter is only met in children
 
     runs: list[CaseLevel] = []
     for case, level, spec in planned_runs(selection):
@@ -126,6 +127,8 @@ def solve_all(
 
 
 def _solve_one(name, problem, spec, selection, cache, get_adapter, run_isolated) -> Solution:
+    from adapters.isolation import AdapterCallFailed
+
     case, level = problem.name, problem.level
     try:
         adapter = get_adapter(name)
@@ -148,6 +151,8 @@ def _solve_one(name, problem, spec, selection, cache, get_adapter, run_isolated)
         cache.put(key, solution)
         solution.extra["cache_key"] = key
         return solution
+    except AdapterCallFailed as error:  # a user's adapter that hung or raised outside solve()
+        return failed(name, case, level, str(error), status=error.status)
     except Exception as error:  # the harness must outlive any one adapter
         return failed(name, case, level, f"harness error: {type(error).__name__}: {error}\n{traceback.format_exc(limit=3)}")
 

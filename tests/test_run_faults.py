@@ -39,3 +39,200 @@ def test_locate_facets_on_a_rank_without_facets_finds_none():
     assert found.shape == (0,)
     with pytest.raises(ValueError, match="boundary group 'loaded': facet with nodes \\[0, 1, 2\\]"):
         locate_facets(np.zeros((0, 3), dtype=np.int64), wanted, 4, "loaded", require_all=True)
+
+
+# ---------------------------------------------------------------- the report and baseline folders
+
+import os  # noqa: E402
+import signal  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from femcheck.cli import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, main  # noqa: E402
+
+REPO = Path(__file__).resolve().parent.parent
+FAULTS = "tests.fault_adapters"
+
+
+def _argv(tmp_path, *extra, adapters="reference", report=None, baselines=None):
+    return ["run", "--cases", "square", "--levels", "0", "--adapters", adapters, "--quiet",
+            "--report-dir", str(report or tmp_path / "report"), "--cache-dir", str(tmp_path / "cache"),
+            "--baseline-dir", str(baselines or tmp_path / "baselines"), *extra]
+
+
+@pytest.fixture
+def a_file(tmp_path):
+    path = tmp_path / "a-file"
+    path.write_text("not a folder\n")
+    return path
+
+
+@pytest.mark.parametrize("where", ["is-a-file", "under-a-file"])
+def test_an_unwritable_report_folder_is_a_usage_error_before_solving(tmp_path, a_file, where, capsys):
+    # as root, permission bits are ignored: a path that is, or lies under, a regular file
+    # is what cannot be written whoever runs the test
+    report = a_file if where == "is-a-file" else a_file / "report"
+    assert main(_argv(tmp_path, report=report)) == EXIT_USAGE
+    error = capsys.readouterr().err
+    assert error.count("femcheck: error: --report-dir: report folder") == 1 and str(report) in error
+    assert not (tmp_path / "cache").exists()  # nothing was solved
+
+
+@pytest.mark.parametrize("where", ["is-a-file", "under-a-file"])
+def test_a_baseline_folder_that_is_a_file_is_a_usage_error(tmp_path, a_file, where, capsys):
+    # it used to make every baseline "missing": regression checks silently off, exit 0
+    baselines = a_file if where == "is-a-file" else a_file / "baselines"
+    assert main(_argv(tmp_path, baselines=baselines)) == EXIT_USAGE
+    error = capsys.readouterr().err
+    assert f"--baseline-dir: baseline folder {baselines}" in error and "expected a folder" in error
+    assert not (tmp_path / "cache").exists()
+
+
+def test_a_report_that_fails_half_way_leaves_no_half_written_folder(tmp_path, monkeypatch):
+    import femcheck.report
+
+    report = tmp_path / "report"
+    assert main(_argv(tmp_path)) == EXIT_PASS
+    first = (report / "index.md").read_text()
+
+    def broken_junit(result, path):
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(femcheck.report, "write_junit", broken_junit)
+    with pytest.raises(OSError, match="No space left"):
+        main(_argv(tmp_path, report=tmp_path / "second"))
+    assert not (tmp_path / "second").exists()  # not a folder without index or junit
+    with pytest.raises(OSError, match="No space left"):
+        main(_argv(tmp_path))
+    assert (report / "index.md").read_text() == first  # the earlier complete report is kept
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no staging left
+
+
+def test_a_rerun_replaces_the_report_whole(tmp_path):
+    report = tmp_path / "report"
+    assert main(_argv(tmp_path)) == EXIT_PASS
+    (report / "stale.txt").write_text("from an earlier run")
+    assert main(_argv(tmp_path)) == EXIT_PASS
+    assert (report / "index.md").is_file() and not (report / "stale.txt").exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+# ---------------------------------------------------------------- a user's adapter module
+
+
+MY_FEM = """
+from adapters.reference_adapter import ReferenceAdapter
+
+
+class MyFem(ReferenceAdapter):
+    name = "myfem"
+"""
+
+
+def test_a_users_adapter_is_imported_from_the_current_directory(tmp_path, monkeypatch):
+    user = tmp_path / "user"
+    user.mkdir()
+    (user / "mine.py").write_text(MY_FEM)
+    # a stray module of a project package's name must not replace the project's own
+    (user / "cases.py").write_text("raise RuntimeError('the user folder shadowed femcheck cases')\n")
+    monkeypatch.chdir(user)
+    monkeypatch.delenv("PYTHONPATH", raising=False)
+    assert main(_argv(tmp_path, adapters="reference,mine:MyFem")) == EXIT_PASS
+    import pandas as pd
+
+    rows = pd.read_csv(tmp_path / "report" / "results.csv")
+    assert set(rows["status"]) == {"ok"} and set(rows["adapter"]) == {"reference", "mine:MyFem"}
+    assert rows["max_diff_vs_oracle"].max() == 0.0  # it is the oracle under another name
+
+
+@pytest.mark.parametrize("adapter, files, expected", [
+    ("nosuch:MyFem", {}, "ModuleNotFoundError: No module named 'nosuch'"),
+    ("mine:Missing", {"mine.py": MY_FEM}, "AttributeError: module 'mine' has no attribute 'Missing'"),
+    ("broken:MyFem", {"broken.py": "def f(:\n"}, "SyntaxError"),
+    ("failing:MyFem", {"failing.py": "import numpy\nraise ImportError('needs libfoo.so')\n"},
+     "ImportError: needs libfoo.so"),
+    (f"{FAULTS}:NotAnAdapter", {}, "not a subclass of adapters.base.Adapter"),
+    ("mine:", {"mine.py": MY_FEM}, "expected 'module:Class'"),
+    ("slow:MyFem", {"slow.py": "import time\ntime.sleep(600)\n"}, "importing it took more than 3 s"),
+], ids=["no-module", "no-class", "syntax", "import-error", "not-an-adapter", "no-class-name", "hangs"])
+def test_an_adapter_that_fails_to_import_is_a_usage_error(tmp_path, monkeypatch, capsys, adapter, files, expected):
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    monkeypatch.chdir(tmp_path)
+    started = time.perf_counter()
+    assert main(_argv(tmp_path, "--timeout", "3", adapters=f"reference,{adapter}")) == EXIT_USAGE
+    assert time.perf_counter() - started < 3 + 10  # the hanging import is killed at the timeout
+    error = capsys.readouterr().err
+    assert error.count(f"femcheck: error: --adapters {adapter}: cannot import it: ") == 1
+    assert expected in error and "Traceback" not in error
+    assert not (tmp_path / "cache").exists() and not (tmp_path / "report").exists()  # before solving
+
+
+# ---------------------------------------------------------------- hangs and interrupts
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie, dead but not yet reaped, does not)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state != "Z"
+
+
+def _femcheck(tmp_path, adapters: str, *extra: str) -> subprocess.Popen:
+    """``femcheck run`` in its own process, with its temporary folders under tmp_path/tmp."""
+    (tmp_path / "tmp").mkdir(exist_ok=True)
+    env = dict(os.environ, TMPDIR=str(tmp_path / "tmp"), FEMCHECK_TEST_PID_FILE=str(tmp_path / "pids"))
+    return subprocess.Popen([sys.executable, "-m", "femcheck", *_argv(tmp_path, *extra, adapters=adapters)],
+                            cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _recorded_pids(tmp_path, within: float) -> list[int]:
+    deadline = time.monotonic() + within
+    while time.monotonic() < deadline:
+        pids = (tmp_path / "pids").read_text().split() if (tmp_path / "pids").exists() else []
+        if pids:
+            return [int(pid) for pid in pids]
+        time.sleep(0.2)
+    raise AssertionError(f"the hanging adapter did not start within {within} s")
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_an_interrupt_ends_the_harness_its_children_and_their_folders(tmp_path, signum):
+    harness = _femcheck(tmp_path, f"{FAULTS}:HangingSolveAdapter", "--timeout", "600")
+    try:
+        [worker] = _recorded_pids(tmp_path, within=60)
+        assert _alive(worker) and list((tmp_path / "tmp").glob("femcheck-*"))  # mid-solve
+        harness.send_signal(signum)
+        _, stderr = harness.communicate(timeout=15)  # promptly, not after the 600 s timeout
+    finally:
+        harness.kill()
+    assert harness.returncode == 128 + signum
+    assert f"interrupted by {signal.Signals(signum).name}" in stderr and "Traceback" not in stderr
+    assert not _alive(worker)  # the isolated child went with the harness
+    assert list((tmp_path / "tmp").glob("femcheck-*")) == []  # and its temporary folder too
+    assert not (tmp_path / "report").exists() and not any(".partial-" in p.name for p in tmp_path.iterdir())
+
+
+def test_hanging_available_and_can_solve_are_failures_after_the_timeout(tmp_path):
+    adapters = f"reference,{FAULTS}:HangingAvailableAdapter,{FAULTS}:HangingCanSolveAdapter"
+    harness = _femcheck(tmp_path, adapters, "--timeout", "3")
+    try:
+        stdout, stderr = harness.communicate(timeout=90)  # it used to hang for ever
+    finally:
+        harness.kill()
+    assert harness.returncode == EXIT_FAIL, stderr
+    import pandas as pd
+
+    rows = pd.read_csv(tmp_path / "report" / "results.csv").set_index("adapter")
+    assert rows.loc["reference", "status"] == "ok"
+    hung = rows.loc[f"{FAULTS}:HangingAvailableAdapter"]
+    assert hung["status"] == "timeout" and "available() did not return within 3 s" in hung["reason"]
+    hung = rows.loc[f"{FAULTS}:HangingCanSolveAdapter"]
+    assert hung["status"] == "timeout" and "timed out after 3 s" in hung["reason"]
+    for pid in (tmp_path / "pids").read_text().split():
+        assert not _alive(int(pid))  # each hanging call was killed, not left behind
+    assert list((tmp_path / "tmp").glob("femcheck-*")) == []
