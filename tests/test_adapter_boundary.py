@@ -174,3 +174,28 @@ def test_each_breach_of_the_contract_is_named(square, good, change, fragment):
 def test_a_non_solution_is_rejected(square):
     rejected = admit({"displacement": None}, square, "mine")
     assert rejected.status == "failed" and "a dict, expected a femcheck Solution" in rejected.reason
+
+
+@pytest.mark.parametrize("value", [float("inf"), -float("inf"), 1e308, float("nan")], ids=str)
+def test_the_report_survives_non_finite_and_huge_numbers_anywhere(tmp_path, value):
+    # Admission keeps such values out of Solutions, but derived numbers (an overflowing
+    # error norm, a diverged order fit) can still be inf or NaN: the report must be written.
+    import json
+
+    from femcheck.report import write_report
+
+    result, _ = run_suite(case_names=["manufactured2d"], adapter_names=["reference", "skfem"], levels=[0, 1, 2],
+                          report_dir=tmp_path / "first", cache_dir=tmp_path / "cache",
+                          baseline_dir=tmp_path / "baselines", quiet=True)
+    for record in (*result.rows, *result.checks, *result.convergence):
+        for key, number in record.items():
+            if isinstance(number, float) and key != "level":
+                record[key] = value
+    index = write_report(result, tmp_path / "report")
+    assert index.is_file() and (tmp_path / "report" / "index.html").is_file()
+    ElementTree.parse(tmp_path / "report" / "junit.xml")
+    def not_json(constant):  # json.loads would accept NaN / Infinity, which JSON does not have
+        raise AssertionError(f"results.json holds {constant}")
+
+    rows = json.loads((tmp_path / "report" / "results.json").read_text(), parse_constant=not_json)
+    assert len(rows) == 6
