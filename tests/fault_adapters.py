@@ -190,3 +190,9 @@ class HangingCanSolveAdapter(ReferenceAdapter):
 
 class NotAnAdapter:
     """A class that is not an Adapter at all."""
+
+
+class HangingMpiAdapter(HangingSolveAdapter):
+    """Hangs on every rank of an mpirun job (each rank records its pid)."""
+
+    capabilities = HangingSolveAdapter.capabilities | {"mpi"}

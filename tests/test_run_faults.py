@@ -236,3 +236,23 @@ def test_hanging_available_and_can_solve_are_failures_after_the_timeout(tmp_path
     for pid in (tmp_path / "pids").read_text().split():
         assert not _alive(int(pid))  # each hanging call was killed, not left behind
     assert list((tmp_path / "tmp").glob("femcheck-*")) == []
+
+
+@pytest.mark.mpi
+def test_an_interrupt_ends_an_mpirun_job_with_all_its_ranks(tmp_path):
+    # mpirun used to finish its job on its own after the harness was gone, leaving its
+    # /tmp/femcheck-* folder behind
+    harness = _femcheck(tmp_path, f"{FAULTS}:HangingMpiAdapter", "--timeout", "600", "--ranks", "2")
+    try:
+        deadline = time.monotonic() + 90
+        while len(_recorded_pids(tmp_path, within=90)) < 2 and time.monotonic() < deadline:
+            time.sleep(0.2)
+        ranks = _recorded_pids(tmp_path, within=1)
+        assert len(ranks) == 2 and all(_alive(pid) for pid in ranks)
+        harness.send_signal(signal.SIGTERM)
+        _, stderr = harness.communicate(timeout=20)
+    finally:
+        harness.kill()
+    assert harness.returncode == 128 + signal.SIGTERM, stderr
+    assert not any(_alive(pid) for pid in ranks)
+    assert list((tmp_path / "tmp").glob("femcheck-*")) == []
