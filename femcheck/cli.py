@@ -12,6 +12,8 @@ import sys
 import time
 from pathlib import Path
 
+from femcheck.interrupts import Interrupted, interrupts_raised
+
 EXIT_PASS, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
 DESCRIPTION = """\
@@ -212,19 +214,11 @@ def _run_suite(args, case_names, adapter_names, levels, options, report_dir):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from femcheck.harness import Interrupted
-
     parser = build_parser()
     args = parser.parse_args(argv)  # argparse itself exits 2 on a usage error
     try:
-        if args.command == "list":
-            return command_list()
-        if args.command == "run":
-            return command_run(args)
-        if args.command in EXTRA_COMMANDS:
-            return importlib.import_module(EXTRA_COMMANDS[args.command][0]).run(args)
-        parser.print_help()
-        return EXIT_USAGE
+        with interrupts_raised():  # from the first child started (the adapter import check) on
+            return run_command(parser, args)
     except UsageError as error:
         print(f"femcheck: error: {error}", file=sys.stderr)
         return EXIT_USAGE
@@ -233,6 +227,17 @@ def main(argv: list[str] | None = None) -> int:
         signum = getattr(interruption, "signum", signal.SIGINT)
         print(f"\nfemcheck: interrupted by {signal.Signals(signum).name}; no report written", file=sys.stderr)
         return 128 + signum
+
+
+def run_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    if args.command == "list":
+        return command_list()
+    if args.command == "run":
+        return command_run(args)
+    if args.command in EXTRA_COMMANDS:
+        return importlib.import_module(EXTRA_COMMANDS[args.command][0]).run(args)
+    parser.print_help()
+    return EXIT_USAGE
 
 
 if __name__ == "__main__":

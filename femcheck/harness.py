@@ -7,11 +7,8 @@ checks (with the per-case check declarations in cases/checks.py) and report.
 
 from __future__ import annotations
 
-import contextlib
 import shutil
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -20,6 +17,7 @@ import pandas as pd
 
 from femcheck import environment
 from femcheck.cache import ResultCache
+from femcheck.interrupts import interrupts_raised
 from femcheck.runner import ORACLE, CaseLevel, RunResult, Selection, analyse_run, planned_runs, solve_all
 
 ERROR_NORMS = ("l2_error", "h1_error", "energy_error")
@@ -196,17 +194,6 @@ class UnusableFolder(ValueError):
         self.kind = kind  # "report" or "baseline"
 
 
-class Interrupted(BaseException):
-    """The harness got SIGTERM (SIGINT arrives as KeyboardInterrupt).
-
-    A BaseException, like KeyboardInterrupt, so that no ``except Exception`` that keeps
-    the run going past one adapter's failure swallows it."""
-
-    def __init__(self, signum: int):
-        super().__init__(f"interrupted by {signal.Signals(signum).name}")
-        self.signum = signum
-
-
 def stage_report(folder: Path) -> Path:
     """The report's staging folder, checked writable before anything is solved."""
     from femcheck.report import stage_report_folder
@@ -235,23 +222,3 @@ def check_baseline_folder(folder: Path) -> Path:
 
 def _path_of(error: OSError) -> str:
     return f" ({error.filename})" if error.filename else ""
-
-
-@contextlib.contextmanager
-def interrupts_raised():
-    """SIGTERM raises Interrupted (as SIGINT raises KeyboardInterrupt) while the run lasts.
-
-    Raising, not exiting, unwinds the run: the isolated child being waited for is killed
-    with its process group and every temporary folder is removed on the way out.
-    """
-    def raise_interrupted(signum, frame):
-        raise Interrupted(signum)
-
-    if threading.current_thread() is not threading.main_thread():
-        yield  # signal handlers can only be set from the main thread
-        return
-    previous = signal.signal(signal.SIGTERM, raise_interrupted)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)

@@ -182,10 +182,11 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
-def _femcheck(tmp_path, adapters: str, *extra: str) -> subprocess.Popen:
+def _femcheck(tmp_path, adapters: str, *extra: str, **env_vars: str) -> subprocess.Popen:
     """``femcheck run`` in its own process, with its temporary folders under tmp_path/tmp."""
     (tmp_path / "tmp").mkdir(exist_ok=True)
-    env = dict(os.environ, TMPDIR=str(tmp_path / "tmp"), FEMCHECK_TEST_PID_FILE=str(tmp_path / "pids"))
+    env = dict(os.environ, TMPDIR=str(tmp_path / "tmp"), FEMCHECK_TEST_PID_FILE=str(tmp_path / "pids"),
+               **env_vars)
     return subprocess.Popen([sys.executable, "-m", "femcheck", *_argv(tmp_path, *extra, adapters=adapters)],
                             cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
@@ -256,3 +257,20 @@ def test_an_interrupt_ends_an_mpirun_job_with_all_its_ranks(tmp_path):
     assert harness.returncode == 128 + signal.SIGTERM, stderr
     assert not any(_alive(pid) for pid in ranks)
     assert list((tmp_path / "tmp").glob("femcheck-*")) == []
+
+
+def test_an_interrupt_during_the_adapter_import_check_ends_the_import_child(tmp_path):
+    user = tmp_path / "user"
+    user.mkdir()
+    (user / "slowimport.py").write_text("import os, time\n"
+                                        "open(os.environ['FEMCHECK_TEST_PID_FILE'], 'a').write(f'{os.getpid()}\\n')\n"
+                                        "time.sleep(3600)\n")
+    harness = _femcheck(tmp_path, "reference,slowimport:MyFem", "--timeout", "600", PYTHONPATH=str(user))
+    try:
+        [importer] = _recorded_pids(tmp_path, within=60)
+        harness.send_signal(signal.SIGTERM)
+        _, stderr = harness.communicate(timeout=15)
+    finally:
+        harness.kill()
+    assert harness.returncode == 128 + signal.SIGTERM, stderr
+    assert not _alive(importer)
