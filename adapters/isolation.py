@@ -204,8 +204,8 @@ def describe_adapter(adapter: str, timeout: float, call_available: bool = True) 
     available = records.get("available")
     return AdapterDescription(
         imported=True, name=records["name"], capabilities=frozenset(records["capabilities"]),
-        own_can_solve=records["own_can_solve"], module_file=records.get("module_file", ""), available=tuple(available) if available else None,
-        available_error=records.get("available_error", ""))
+        own_can_solve=records["own_can_solve"], module_file=records.get("module_file", ""),
+        available=tuple(available) if available else None, available_error=records.get("available_error", ""))
 
 
 class DescribedAdapter(Adapter):

@@ -111,8 +111,9 @@ def _energy_not_negative(strain_energy: float | None, external_work: float | Non
         return
     scale = abs(external_work) if external_work is not None else 0.0
     if -strain_energy > ENERGY_ROUNDOFF * scale:
-        raise Inadmissible(f"strain_energy = {strain_energy!r} < 0 (beyond round-off {ENERGY_ROUNDOFF:g} × "
-                           f"|external work| = {ENERGY_ROUNDOFF * scale:.3g}); ½uᵀKu of an elastic body is ≥ 0")
+        raise Inadmissible(f"strain_energy = {strain_energy!r} < 0 (beyond round-off {ENERGY_ROUNDOFF:g} "
+                           f"× |external work| = {ENERGY_ROUNDOFF * scale:.3g}); "
+                           "½uᵀKu of an elastic body is ≥ 0")
 
 
 __all__ = ["Inadmissible", "admit", "check_solution"]

@@ -215,7 +215,8 @@ def check_baseline_folder(folder: Path) -> Path:
         if path.exists():
             if not path.is_dir():
                 what = "is a file" if path == folder else f"lies under {path}, which is a file"
-                raise UnusableFolder("baseline", f"baseline folder {folder} {what}; expected a folder of <case>.json baselines")
+                raise UnusableFolder("baseline", f"baseline folder {folder} {what}; "
+                                     "expected a folder of <case>.json baselines")
             return folder
     return folder
 
