@@ -102,7 +102,11 @@ def _run_child(adapter, spec, options, timeout, n_ranks, folder: Path, case, lev
             return solution
     wall = time.perf_counter() - start
     if out.exists():
-        solution = load_solution(out)
+        try:
+            solution = load_solution(out)
+        except Exception as error:  # e.g. an object array, which is not read back (no pickles)
+            return failed(adapter, case, level, f"{adapter} returned a result that cannot be read back: "
+                          f"{type(error).__name__}: {error}")
         if returncode != 0 and solution.ok:
             solution.extra["exit_code"] = returncode
     else:
@@ -246,13 +250,18 @@ def guarded_adapters(timeout: float):
     code), "module:Class" ones as DescribedAdapter, each described once per run."""
     from . import ADAPTERS, get_adapter
 
-    described: dict[str, Adapter] = {}
+    described: dict[str, Adapter | AdapterCallFailed] = {}  # a failure too: not retried per case
 
     def get(name: str) -> Adapter:
         if name in ADAPTERS:
             return get_adapter(name)
         if name not in described:
-            described[name] = DescribedAdapter(name, timeout)
+            try:
+                described[name] = DescribedAdapter(name, timeout)
+            except AdapterCallFailed as error:
+                described[name] = error
+        if isinstance(described[name], AdapterCallFailed):
+            raise described[name]
         return described[name]
 
     return get

@@ -92,6 +92,14 @@ class StringDisplacementAdapter(_Broken):
         return solution
 
 
+class ObjectDisplacementAdapter(_Broken):
+    """A displacement of Python objects (it is pickled on the way out, and not read back)."""
+
+    def spoil(self, solution, problem):
+        solution.displacement = np.array([[0.0, None]] * problem.mesh.n_nodes, dtype=object)
+        return solution
+
+
 class WrongReactionsAdapter(_Broken):
     """Reactions with one node too few."""
 

@@ -27,6 +27,8 @@ BAD_ADAPTERS = {
     "NanDisplacementAdapter": "displacement is not finite at 1 node(s), first at node 5",
     "HugeDisplacementAdapter": "displacement reaches 1e+308",
     "StringDisplacementAdapter": "displacement of dtype <U1, expected real numbers",
+    "ObjectDisplacementAdapter": "ObjectDisplacementAdapter returned a result that cannot be read back: "
+                                 "ValueError: Object arrays cannot be loaded when allow_pickle=False",
     "WrongReactionsAdapter": "reactions of shape (5, 2), expected (6, 2)",
     "NanEnergyAdapter": "strain_energy = nan, expected a finite number",
     "NegativeEnergyAdapter": "½uᵀKu of an elastic body is ≥ 0",

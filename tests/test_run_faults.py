@@ -274,3 +274,21 @@ def test_an_interrupt_during_the_adapter_import_check_ends_the_import_child(tmp_
         harness.kill()
     assert harness.returncode == 128 + signal.SIGTERM, stderr
     assert not _alive(importer)
+
+
+def test_a_user_adapter_that_cannot_be_imported_is_tried_once_per_run(tmp_path, monkeypatch):
+    # run_suite without the CLI's import check: every case level fails, but the hanging
+    # import is waited for once, not once per case level
+    from femcheck.harness import run_suite
+
+    imports = tmp_path / "imports.txt"
+    (tmp_path / "slow.py").write_text(f"import time\nopen({str(imports)!r}, 'a').write('imported\\n')\n"
+                                      "time.sleep(600)\n")
+    monkeypatch.chdir(tmp_path)
+    result, _ = run_suite(case_names=["square"], levels=[0, 1, 2], adapter_names=["reference", "slow:MyFem"],
+                          timeout=2, report_dir=tmp_path / "report", cache_dir=tmp_path / "cache",
+                          baseline_dir=tmp_path / "baselines", quiet=True)
+    assert imports.read_text().split() == ["imported"]
+    slow = [row for row in result.rows if row["adapter"] == "slow:MyFem"]
+    assert len(slow) == 3
+    assert all(row["status"] == "failed" and "importing it took more than 2 s" in row["reason"] for row in slow)
