@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-from femcheck.interrupts import Interrupted, interrupts_raised
+from femcheck.faults import Interrupted, UnusableFolder, interrupts_raised
 
 EXIT_PASS, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
@@ -124,11 +124,12 @@ def command_list() -> int:
     return EXIT_PASS
 
 
+@interrupts_raised()  # SIGTERM unwinds the run from the first child started (the import check) on
 def command_run(args: argparse.Namespace) -> int:
     import cases
     from adapters import ADAPTERS
 
-    from femcheck.harness import UnusableFolder
+    from femcheck.harness import run_suite
 
     case_names = _split(args.cases)
     if case_names is None:
@@ -144,8 +145,6 @@ def command_run(args: argparse.Namespace) -> int:
     if unknown:
         raise UsageError(f"unknown adapter(s) {', '.join(unknown)}; valid: {', '.join(ADAPTERS)} "
                          "or a 'module:Class' import string of your own adapter")
-    if args.timeout <= 0:
-        raise UsageError("--timeout must be positive")
     if "reference" not in adapter_names:
         print("femcheck: note: without the reference adapter there is no oracle to compare with",
               file=sys.stderr)
@@ -159,15 +158,30 @@ def command_run(args: argparse.Namespace) -> int:
         raise UsageError("--fit-levels needs at least 2 levels to fit a slope")
     if args.ranks < 1:
         raise UsageError("--ranks must be at least 1")
+    if args.timeout <= 0:
+        raise UsageError("--timeout must be positive")
     if args.solver not in (None, "direct", "iterative", "auto"):
         raise UsageError(f"--solver must be direct, iterative or auto, got {args.solver!r}")
     options = {name: {"solver": args.solver} for name in adapter_names} if args.solver else {}
     check_user_adapters_import(adapter_names, args.timeout)
     report_dir = args.report_dir or Path("reports") / time.strftime("%Y%m%d-%H%M%S")
-    try:
-        result, index = _run_suite(args, case_names, adapter_names, levels, options, report_dir)
-    except UnusableFolder as error:  # found before anything was solved
-        raise UsageError(f"--{error.kind}-dir: {error}") from None
+    result, index = run_suite(
+        case_names=case_names,
+        case_files=[Path(p) for p in args.case_file],
+        adapter_names=adapter_names,
+        levels=levels,
+        params=_parse_params(args.param),
+        options=options,
+        n_ranks=args.ranks,
+        timeout=args.timeout,
+        report_dir=report_dir,
+        use_cache=not args.no_cache,
+        update_baselines=args.update_baselines,
+        quiet=args.quiet,
+        baseline_dir=args.baseline_dir,
+        cache_dir=args.cache_dir,
+        fit_levels=args.fit_levels,
+    )
     from femcheck.report import verdict_line
 
     failed = result.failures
@@ -191,53 +205,29 @@ def check_user_adapters_import(adapter_names: list[str], timeout: float) -> None
                              "in the femcheck repository, then in the current directory, then on PYTHONPATH)")
 
 
-def _run_suite(args, case_names, adapter_names, levels, options, report_dir):
-    from femcheck.harness import run_suite
-
-    return run_suite(
-        case_names=case_names,
-        case_files=[Path(p) for p in args.case_file],
-        adapter_names=adapter_names,
-        levels=levels,
-        params=_parse_params(args.param),
-        options=options,
-        n_ranks=args.ranks,
-        timeout=args.timeout,
-        report_dir=report_dir,
-        use_cache=not args.no_cache,
-        update_baselines=args.update_baselines,
-        quiet=args.quiet,
-        baseline_dir=args.baseline_dir,
-        cache_dir=args.cache_dir,
-        fit_levels=args.fit_levels,
-    )
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)  # argparse itself exits 2 on a usage error
     try:
-        with interrupts_raised():  # from the first child started (the adapter import check) on
-            return run_command(parser, args)
+        if args.command == "list":
+            return command_list()
+        if args.command == "run":
+            return command_run(args)
+        if args.command in EXTRA_COMMANDS:
+            return importlib.import_module(EXTRA_COMMANDS[args.command][0]).run(args)
+        parser.print_help()
+        return EXIT_USAGE
     except UsageError as error:
         print(f"femcheck: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    except UnusableFolder as error:  # found by run_suite before anything was solved
+        print(f"femcheck: error: --{error.kind}-dir: {error}", file=sys.stderr)
         return EXIT_USAGE
     except (KeyboardInterrupt, Interrupted) as interruption:
         # the running child was killed with its process group, temporary folders removed
         signum = getattr(interruption, "signum", signal.SIGINT)
         print(f"\nfemcheck: interrupted by {signal.Signals(signum).name}; no report written", file=sys.stderr)
         return 128 + signum
-
-
-def run_command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
-    if args.command == "list":
-        return command_list()
-    if args.command == "run":
-        return command_run(args)
-    if args.command in EXTRA_COMMANDS:
-        return importlib.import_module(EXTRA_COMMANDS[args.command][0]).run(args)
-    parser.print_help()
-    return EXIT_USAGE
 
 
 if __name__ == "__main__":

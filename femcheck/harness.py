@@ -17,7 +17,7 @@ import pandas as pd
 
 from femcheck import environment
 from femcheck.cache import ResultCache
-from femcheck.interrupts import interrupts_raised
+from femcheck.faults import UnusableFolder
 from femcheck.runner import ORACLE, CaseLevel, RunResult, Selection, analyse_run, planned_runs, solve_all
 
 ERROR_NORMS = ("l2_error", "h1_error", "energy_error")
@@ -166,40 +166,32 @@ def run_suite(
         timeout=timeout, options=options or {}, params=params or {}, case_files=[str(p) for p in case_files],
     )
     cache = ResultCache(cache_dir, enabled=use_cache) if cache_dir else ResultCache(enabled=use_cache)
-    baseline_dir = check_baseline_folder(Path(baseline_dir or DEFAULT_BASELINE_DIR))
-    staging = stage_report(Path(report_dir))
-    try:
-        with interrupts_raised():
-            progress = Progress(len(planned_runs(selection)) * len(selection.adapters), quiet)
-            runs = solve_all(selection, cache, progress)
-            rows = [row for run in runs for row in analyse_run(run, cache)]
-            convergence = convergence_studies(rows, fit_levels)
-            checks = evaluate_checks(runs, rows, convergence, baseline_dir, update_baselines)
-            diagnose_differences(runs, rows, checks)
-            env = environment.machine() | {f"version {k}": v for k, v in environment.library_versions().items()}
-            result = RunResult(selection, runs, rows, convergence, checks, env, time.perf_counter() - started)
-            from femcheck.report import write_report
+    check_baseline_folder(Path(baseline_dir or DEFAULT_BASELINE_DIR))  # before anything is solved
+    check_report_folder(Path(report_dir))
+    progress = Progress(len(planned_runs(selection)) * len(selection.adapters), quiet)
+    runs = solve_all(selection, cache, progress)
+    rows = [row for run in runs for row in analyse_run(run, cache)]
+    convergence = convergence_studies(rows, fit_levels)
+    checks = evaluate_checks(runs, rows, convergence, baseline_dir or DEFAULT_BASELINE_DIR, update_baselines)
+    diagnose_differences(runs, rows, checks)
+    env = environment.machine() | {f"version {k}": v for k, v in environment.library_versions().items()}
+    result = RunResult(selection, runs, rows, convergence, checks, env, time.perf_counter() - started)
+    from femcheck.report import write_report
 
-            index = write_report(result, Path(report_dir), staging)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)  # gone already unless the run died
+    index = write_report(result, Path(report_dir))
     return result, index
 
 
-class UnusableFolder(ValueError):
-    """A report or baseline folder that cannot be used (the message names it and why)."""
+def check_report_folder(folder: Path) -> None:
+    """Raise UnusableFolder unless the report of ``folder`` can be written.
 
-    def __init__(self, kind: str, message: str):
-        super().__init__(message)
-        self.kind = kind  # "report" or "baseline"
-
-
-def stage_report(folder: Path) -> Path:
-    """The report's staging folder, checked writable before anything is solved."""
+    The staging folder is made, test-written and removed again: the report itself is
+    staged afresh at the end (report.write_report), and an interrupted run leaves nothing.
+    """
     from femcheck.report import stage_report_folder
 
     try:
-        return stage_report_folder(folder)
+        shutil.rmtree(stage_report_folder(folder))
     except OSError as error:
         raise UnusableFolder("report", f"report folder {folder} cannot be written: "
                              f"{error.strerror or error}{_path_of(error)}") from None

@@ -30,11 +30,11 @@ PHASES = ("mesh", "assembly", "solve", "postprocess")
 
 
 def stage_report_folder(folder: Path) -> Path:
-    """The staging folder the report of ``folder`` is written to, made and test-written now.
+    """The staging folder the report of ``folder`` is written to, made and test-written.
 
-    Called before anything is solved, so a report folder that is a file, lies under a
-    file or cannot be written stops the run at once (OSError/NotADirectoryError naming
-    the path) instead of losing the report at the end. The staging folder sits beside
+    The harness calls it before anything is solved too, so a report folder that is a file,
+    lies under a file or cannot be written stops the run at once (OSError naming the
+    path) instead of losing the report at the end. The staging folder sits beside
     the target (same file system, so the final rename is atomic) and its name says it is
     incomplete.
     """
@@ -64,15 +64,15 @@ def publish_report_folder(staging: Path, folder: Path) -> None:
         staging.rename(folder)
 
 
-def write_report(result: RunResult, folder: Path, staging: Path | None = None) -> Path:
+def write_report(result: RunResult, folder: Path) -> Path:
     """Write every report file into ``folder``; returns the path of index.md.
 
-    Everything is written into a staging folder (``stage_report_folder``; given when the
-    caller checked it before solving) that is renamed to ``folder`` once complete; a
-    failure removes the staging folder and leaves any earlier report untouched.
+    Everything is written into a staging folder (``stage_report_folder``) that is renamed
+    to ``folder`` once complete; a failure removes the staging folder and leaves any
+    earlier report untouched.
     """
     folder = Path(folder)
-    staging = staging or stage_report_folder(folder)
+    staging = stage_report_folder(folder)
     try:
         _write_report_files(result, staging)
     except BaseException:

@@ -1,4 +1,6 @@
-"""Interrupts: SIGTERM raised as an exception, as Ctrl-C (SIGINT) already is.
+"""What ends a run early, and how: an unusable report or baseline folder (found before
+anything is solved: a usage error) and interrupts (SIGTERM raised as an exception, as
+Ctrl-C already is).
 
 An exception unwinds the harness: the isolated child being waited for is killed with its
 process group (adapters.isolation) and temporary folders are removed on the way out,
@@ -10,6 +12,14 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
+
+
+class UnusableFolder(ValueError):
+    """A report or baseline folder that cannot be used (the message names it and why)."""
+
+    def __init__(self, kind: str, message: str):
+        super().__init__(message)
+        self.kind = kind  # "report" or "baseline"
 
 
 class Interrupted(BaseException):
@@ -40,4 +50,4 @@ def interrupts_raised():
         signal.signal(signal.SIGTERM, previous)
 
 
-__all__ = ["Interrupted", "interrupts_raised"]
+__all__ = ["Interrupted", "UnusableFolder", "interrupts_raised"]
