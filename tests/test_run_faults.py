@@ -5,9 +5,21 @@ traceback, a lost report or a leftover process."""
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
 import pytest
 
 from adapters import get_adapter, run_isolated
+from adapters.mesh_maps import locate_facets
+from femcheck.cli import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, main
+from femcheck.harness import run_suite
 from femcheck.problem import build_problem
 
 ROUND_OFF = 1e-10  # same mesh, same forms, direct solves: only round-off differs
@@ -30,10 +42,6 @@ def test_fenicsx_on_two_ranks_works_when_a_rank_holds_no_cells(case):
 
 
 def test_locate_facets_on_a_rank_without_facets_finds_none():
-    import numpy as np
-
-    from adapters.mesh_maps import locate_facets
-
     wanted = np.array([[0, 1, 2]])
     found = locate_facets(np.zeros((0, 3), dtype=np.int64), wanted, 4, "loaded", require_all=False)
     assert found.shape == (0,)
@@ -42,15 +50,6 @@ def test_locate_facets_on_a_rank_without_facets_finds_none():
 
 
 # ---------------------------------------------------------------- the report and baseline folders
-
-import os  # noqa: E402
-import signal  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-from femcheck.cli import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, main  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
 FAULTS = "tests.fault_adapters"
@@ -140,8 +139,6 @@ def test_a_users_adapter_is_imported_from_the_current_directory(tmp_path, monkey
     monkeypatch.chdir(user)
     monkeypatch.delenv("PYTHONPATH", raising=False)
     assert main(_argv(tmp_path, adapters="reference,mine:MyFem")) == EXIT_PASS
-    import pandas as pd
-
     rows = pd.read_csv(tmp_path / "report" / "results.csv")
     assert set(rows["status"]) == {"ok"} and set(rows["adapter"]) == {"reference", "mine:MyFem"}
     assert rows["max_diff_vs_oracle"].max() == 0.0  # it is the oracle under another name
@@ -226,8 +223,6 @@ def test_hanging_available_and_can_solve_are_failures_after_the_timeout(tmp_path
     finally:
         harness.kill()
     assert harness.returncode == EXIT_FAIL, stderr
-    import pandas as pd
-
     rows = pd.read_csv(tmp_path / "report" / "results.csv").set_index("adapter")
     assert rows.loc["reference", "status"] == "ok"
     hung = rows.loc[f"{FAULTS}:HangingAvailableAdapter"]
@@ -279,8 +274,6 @@ def test_an_interrupt_during_the_adapter_import_check_ends_the_import_child(tmp_
 def test_a_user_adapter_that_cannot_be_imported_is_tried_once_per_run(tmp_path, monkeypatch):
     # run_suite without the CLI's import check: every case level fails, but the hanging
     # import is waited for once, not once per case level
-    from femcheck.harness import run_suite
-
     imports = tmp_path / "imports.txt"
     (tmp_path / "slow.py").write_text(f"import time\nopen({str(imports)!r}, 'a').write('imported\\n')\n"
                                       "time.sleep(600)\n")
