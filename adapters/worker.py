@@ -1,4 +1,6 @@
-"""The isolated child: ``python -m adapters.worker <job.json>`` (every MPI rank runs it).
+"""The isolated child: ``python -m adapters.worker <job.json>`` (every MPI rank runs it),
+or ``python -m adapters.worker --describe module:Class [--available]`` (what the harness
+needs to know of a user's adapter without importing it itself).
 
 The job names the adapter, the Problem factory ("module:function" + args/kwargs), the
 options and the output path. Whatever happens, rank 0 tries to write a Solution: an
@@ -17,7 +19,7 @@ import traceback
 
 from femcheck.cache import imported_sources
 from femcheck.problem import build_problem
-from femcheck.solution import failed, save_solution
+from femcheck.solution import Solution, failed, save_solution
 
 from . import get_adapter
 
@@ -35,13 +37,53 @@ def run_job(job: dict):
         ok, reason = adapter.can_solve(problem)
         if not ok:
             return failed(adapter.name, problem.name, problem.level, reason, status="skipped")
-        return adapter.solve(problem, job.get("options", {}))
+        solution = adapter.solve(problem, job.get("options", {}))
+        if not isinstance(solution, Solution):  # it could not even be written: say what it was
+            return failed(job["adapter"], case, level, f"{job['adapter']}: solve() returned a "
+                          f"{type(solution).__name__}, expected a femcheck Solution")
+        return solution
     except Exception as error:
         traceback.print_exc()
         return failed(job["adapter"], case, level, f"{type(error).__name__}: {error}")
 
 
+def describe(name: str, call_available: bool) -> None:
+    """Print what the harness needs to know of adapter ``name``, as JSON lines.
+
+    First the import (its class's name, capabilities and whether it has its own
+    can_solve), then, when asked, available()'s answer: a parent whose timeout strikes
+    inside available() still knows that the import worked.
+    """
+    from .base import Adapter
+
+    try:
+        adapter = get_adapter(name)
+    except (Exception, SystemExit) as error:  # user code: a SyntaxError or sys.exit() too
+        _say({"imported": False, "error": f"{type(error).__name__}: {error}"})
+        return
+    _say({"imported": True, "name": str(adapter.name or name), "capabilities": sorted(adapter.capabilities),
+          "own_can_solve": type(adapter).can_solve is not Adapter.can_solve,
+          "framework_versions": dict(adapter.framework_versions()),  # part of the cache key
+          "module_file": str(getattr(sys.modules[type(adapter).__module__], "__file__", None) or "")})
+    if call_available:
+        try:
+            ok, why = adapter.available()
+            _say({"available": [bool(ok), str(why)]})
+        except (Exception, SystemExit) as error:
+            _say({"available_error": f"{type(error).__name__}: {error}"})
+
+
+DESCRIBE_MARK = "femcheck-describe:"  # user code may print to stdout too
+
+
+def _say(record: dict) -> None:
+    print(DESCRIBE_MARK + json.dumps(record), flush=True)
+
+
 def main(argv: list[str]) -> int:
+    if argv[0] == "--describe":
+        describe(argv[1], call_available="--available" in argv[2:])
+        return 0
     job = json.loads(open(argv[0]).read())
     mpi = job.get("mpi", False)
     comm = None

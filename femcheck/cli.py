@@ -8,9 +8,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import math
+import signal
 import sys
 import time
 from pathlib import Path
+
+from femcheck.faults import Interrupted, UnusableFolder, interrupts_raised
 
 EXIT_PASS, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
 
@@ -129,8 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--cases", help="comma-separated case names (default: every built-in case)")
     run.add_argument("--case-file", action="append", default=[], metavar="JSON",
                      help="a case loaded from a mesh file description (repeatable; see cases/mesh_file.py)")
-    run.add_argument("--adapters", help="comma-separated adapter names, or 'module:Class' of your own "
-                     "(default: every adapter)")
+    run.add_argument("--adapters", help="comma-separated adapter names, or 'module:Class' of your own, "
+                     "imported from the femcheck repository, the current directory or PYTHONPATH, "
+                     "in that order (default: every adapter)")
     run.add_argument("--levels", help="comma-separated refinement levels (default: each case's own)")
     run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                      help="a case parameter applied to every selected case (repeatable)")
@@ -177,6 +181,7 @@ def command_list() -> int:
     return EXIT_PASS
 
 
+@interrupts_raised()  # SIGTERM unwinds the run from the first child started (the import check) on
 def command_run(args: argparse.Namespace) -> int:
     import cases
     from adapters import ADAPTERS
@@ -221,6 +226,7 @@ def command_run(args: argparse.Namespace) -> int:
     options = {name: {"solver": args.solver} for name in adapter_names} if args.solver else {}
     params = _parse_params(args.param)
     check_problems_build(case_names, levels, params, args.case_file)
+    check_user_adapters_import(adapter_names, args.timeout)
     report_dir = args.report_dir or Path("reports") / time.strftime("%Y%m%d-%H%M%S")
     result, index = run_suite(
         case_names=case_names,
@@ -248,6 +254,20 @@ def command_run(args: argparse.Namespace) -> int:
     return EXIT_PASS if not failed else EXIT_FAIL
 
 
+def check_user_adapters_import(adapter_names: list[str], timeout: float) -> None:
+    """Every "module:Class" adapter imports and is an Adapter, else a usage error naming
+    the ImportError. The import runs user code, so it is tried in a child process."""
+    from adapters.isolation import describe_adapter
+
+    for name in adapter_names:
+        if ":" not in name:
+            continue
+        found = describe_adapter(name, timeout, call_available=False)
+        if not found.imported:
+            raise UsageError(f"--adapters {name}: cannot import it: {found.error} (modules are looked up "
+                             "in the femcheck repository, then in the current directory, then on PYTHONPATH)")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)  # argparse itself exits 2 on a usage error
@@ -263,6 +283,14 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as error:
         print(f"femcheck: error: {error}", file=sys.stderr)
         return EXIT_USAGE
+    except UnusableFolder as error:  # found by run_suite before anything was solved
+        print(f"femcheck: error: --{error.kind}-dir: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    except (KeyboardInterrupt, Interrupted) as interruption:
+        # the running child was killed with its process group, temporary folders removed
+        signum = getattr(interruption, "signum", signal.SIGINT)
+        print(f"\nfemcheck: interrupted by {signal.Signals(signum).name}; no report written", file=sys.stderr)
+        return 128 + signum
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ checks (with the per-case check declarations in cases/checks.py) and report.
 from __future__ import annotations
 
 import re
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -17,6 +18,7 @@ import pandas as pd
 
 from femcheck import environment
 from femcheck.cache import ResultCache
+from femcheck.faults import UnusableFolder
 from femcheck.runner import ORACLE, CaseLevel, RunResult, Selection, analyse_run, planned_runs, solve_all
 
 ERROR_NORMS = ("l2_error", "h1_error", "energy_error")
@@ -176,6 +178,8 @@ def run_suite(
         timeout=timeout, options=options or {}, params=params or {}, case_files=[str(p) for p in case_files],
     )
     cache = ResultCache(cache_dir, enabled=use_cache) if cache_dir else ResultCache(enabled=use_cache)
+    check_baseline_folder(Path(baseline_dir or DEFAULT_BASELINE_DIR))  # before anything is solved
+    check_report_folder(Path(report_dir))
     progress = Progress(len(planned_runs(selection)) * len(selection.adapters), quiet)
     runs = solve_all(selection, cache, progress)
     rows = [row for run in runs for row in analyse_run(run, cache)]
@@ -189,3 +193,38 @@ def run_suite(
 
     index = write_report(result, Path(report_dir), cache)
     return result, index
+
+
+def check_report_folder(folder: Path) -> None:
+    """Raise UnusableFolder unless the report of ``folder`` can be written.
+
+    The staging folder is made, test-written and removed again: the report itself is
+    staged afresh at the end (report.write_report), and an interrupted run leaves nothing.
+    """
+    from femcheck.report import stage_report_folder
+
+    try:
+        shutil.rmtree(stage_report_folder(folder))
+    except OSError as error:
+        raise UnusableFolder("report", f"report folder {folder} cannot be written: "
+                             f"{error.strerror or error}{_path_of(error)}") from None
+
+
+def check_baseline_folder(folder: Path) -> Path:
+    """``folder`` when it is a folder or a path that can become one.
+
+    A file there (or above it) used to make every baseline "missing" without a word,
+    which switched the regression checks off.
+    """
+    for path in (folder, *folder.parents):
+        if path.exists():
+            if not path.is_dir():
+                what = "is a file" if path == folder else f"lies under {path}, which is a file"
+                raise UnusableFolder("baseline", f"baseline folder {folder} {what}; "
+                                     "expected a folder of <case>.json baselines")
+            return folder
+    return folder
+
+
+def _path_of(error: OSError) -> str:
+    return f" ({error.filename})" if error.filename else ""

@@ -19,6 +19,7 @@ from typing import Callable
 
 import numpy as np
 
+from femcheck.admission import admit
 from femcheck.cache import ResultCache, norms_key, solve_key
 from femcheck.problem import Problem, build_problem
 from femcheck.solution import Solution, failed
@@ -116,8 +117,9 @@ def solve_all(
     progress: Callable[[str], None] = lambda message: None,
 ) -> list[CaseLevel]:
     """Solve every (case, level, adapter) of the selection; never raises for one of them."""
-    from adapters import get_adapter
-    from adapters.isolation import run_isolated
+    from adapters.isolation import guarded_adapters, run_isolated
+
+    get_adapter = guarded_adapters(selection.timeout)  # a user's adapter is only met in children
 
     runs: list[CaseLevel] = []
     for case, level, spec in planned_runs(selection):
@@ -143,6 +145,8 @@ def solve_all(
 
 
 def _solve_one(name, problem, spec, selection, cache, get_adapter, run_isolated) -> Solution:
+    from adapters.isolation import AdapterCallFailed
+
     case, level = problem.name, problem.level
     try:
         adapter = get_adapter(name)
@@ -156,15 +160,17 @@ def _solve_one(name, problem, spec, selection, cache, get_adapter, run_isolated)
         options = selection.options.get(name, {})
         key = solve_key(name, problem, options, n_ranks, adapter.framework_versions())
         hit = cache.get(key, problem)
-        if hit is not None:
+        if hit is not None and admit(hit, problem, name).ok:  # an entry that fails admission is a miss
             hit.extra.update(cached=True, cache_key=key)
             return hit
         started = time.perf_counter()
-        solution = run_isolated(name, spec, options, timeout=selection.timeout, n_ranks=n_ranks)
+        solution = admit(run_isolated(name, spec, options, timeout=selection.timeout, n_ranks=n_ranks), problem, name)
         solution.timings.setdefault("wall", time.perf_counter() - started)
         cache.put(key, solution, problem)
         solution.extra["cache_key"] = key
         return solution
+    except AdapterCallFailed as error:  # a user's adapter that hung or raised outside solve()
+        return failed(name, case, level, str(error), status=error.status)
     except Exception as error:  # the harness must outlive any one adapter
         return failed(name, case, level, f"harness error: {type(error).__name__}: {error}\n{traceback.format_exc(limit=3)}")
 

@@ -64,7 +64,7 @@ def _status_checks(rows: list[dict]) -> list[dict]:
     for row in rows:
         if row["status"] in ("failed", "timeout"):
             name = f"{row['case']}/L{row['level']}/{row['adapter']}/run"
-            message = f"FAILED run: {row['status']}: {row['reason']}"
+            message = f"FAILED run of {row['adapter']}: {row['status']}: {row['reason']}"
             records.append({"name": name, "case": row["case"], "level": row["level"], "adapter": row["adapter"],
                             "quantity": "run", "source": "run", "expected": None, "obtained": None,
                             "difference": None, "tolerance": None, "atol": None, "rtol": None,
