@@ -176,6 +176,66 @@ CATALOGUE = [
 ]
 
 
+def a_file(name: str) -> Callable[[Path], None]:
+    return lambda folder: (folder / name).write_text("not a folder\n")
+
+
+def corrupt_baseline(folder: Path) -> None:
+    (folder / "baselines").mkdir()
+    (folder / "baselines" / "square.json").write_text("{ not json")
+
+
+SQUARE = ("run", "--cases", "square", "--levels", "0")
+
+
+def misbehaving(adapter: str, *said: str) -> BadInput:
+    """A framework adapter breaking the Solution contract: a failed run naming it, with the
+    oracle's results, the report and junit.xml kept."""
+    name = f"{FAULTS}:{adapter}"
+    return BadInput(f"adapter-{adapter}", SQUARE + ("--adapters", f"reference,{name}"), EXIT_FAIL,
+                    name, extra=said)
+
+
+CATALOGUE += [
+    # --- misbehaving adapters (run in isolated children, through the real path) ------------
+    misbehaving("FlatDisplacementAdapter", "shape"),
+    misbehaving("NoDisplacementAdapter", "displacement"),
+    misbehaving("NanDisplacementAdapter", "finite"),
+    misbehaving("HugeDisplacementAdapter", "overflow"),
+    misbehaving("StringDisplacementAdapter", "displacement"),
+    misbehaving("ObjectDisplacementAdapter", "cannot be read back"),
+    misbehaving("WrongReactionsAdapter", "reactions"),
+    misbehaving("NanEnergyAdapter", "energy"),
+    misbehaving("NegativeEnergyAdapter", "energy"),
+    misbehaving("UnknownStatusAdapter", "status"),
+    misbehaving("OtherCaseAdapter", "case"),
+    misbehaving("NoneAdapter", "NoneType"),
+    misbehaving("DictAdapter", "dict"),
+    misbehaving("RaisingSolveAdapter", "RuntimeError"),
+    BadInput("adapter-hangs-in-solve", SQUARE + ("--adapters", f"reference,{FAULTS}:HangingSolveAdapter",
+                                                 "--timeout", "4"), EXIT_FAIL, "timed out"),
+    BadInput("adapter-hangs-in-available", SQUARE + ("--adapters", f"reference,{FAULTS}:HangingAvailableAdapter",
+                                                     "--timeout", "4"), EXIT_FAIL, "available()"),
+    BadInput("adapter-module-missing", SQUARE + ("--adapters", "reference,no_such_module:Adapter"),
+             EXIT_USAGE, "no_such_module"),
+    BadInput("adapter-class-missing", SQUARE + ("--adapters", f"reference,{FAULTS}:NoSuchClass"),
+             EXIT_USAGE, "NoSuchClass"),
+    BadInput("adapter-not-an-adapter", SQUARE + ("--adapters", f"reference,{FAULTS}:NotAnAdapter"),
+             EXIT_USAGE, "NotAnAdapter"),
+    # --- faults of the places a run writes to ---------------------------------------------
+    BadInput("report-dir-is-a-file", SQUARE + ("--adapters", "reference", "--report-dir", "{tmp}/afile"),
+             EXIT_USAGE, "afile", a_file("afile")),
+    BadInput("report-dir-under-a-file", SQUARE + ("--adapters", "reference", "--report-dir",
+                                                  "{tmp}/afile/report"), EXIT_USAGE, "afile", a_file("afile")),
+    BadInput("baseline-dir-is-a-file", SQUARE + ("--adapters", "reference", "--baseline-dir", "{tmp}/afile"),
+             EXIT_USAGE, "afile", a_file("afile")),
+    BadInput("cache-dir-unwritable", SQUARE + ("--adapters", "reference", "--cache-dir", "{tmp}/afile/cache"),
+             EXIT_PASS, "cannot be written", a_file("afile")),
+    BadInput("baseline-corrupt", SQUARE + ("--adapters", "reference"), EXIT_FAIL, "square.json",
+             corrupt_baseline),
+]
+
+
 def _expand(argv: tuple[str, ...], folder: Path) -> list[str]:
     return [arg.replace("{tmp}", str(folder)).replace("{tmpname}", folder.name) for arg in argv]
 
@@ -186,9 +246,9 @@ def test_bad_input_gets_a_clear_answer(entry: BadInput, tmp_path: Path, capsys) 
         entry.prepare(tmp_path)
     report = tmp_path / "report"
     argv = _expand(entry.argv, tmp_path)
-    if argv[0] == "run":
-        argv += ["--report-dir", str(report), "--cache-dir", str(tmp_path / "cache"),
-                 "--baseline-dir", str(tmp_path / "baselines"), "--quiet"]
+    if argv[0] == "run":  # the entry's own options come last, so they win
+        argv[1:1] = ["--report-dir", str(report), "--cache-dir", str(tmp_path / "cache"),
+                     "--baseline-dir", str(tmp_path / "baselines"), "--quiet"]
     try:
         status = main(argv)
     except SystemExit as exit_:  # argparse's own usage errors
@@ -197,12 +257,16 @@ def test_bad_input_gets_a_clear_answer(entry: BadInput, tmp_path: Path, capsys) 
     said = captured.out + captured.err
     assert status == entry.status, said
     assert entry.culprit in said, said
+    for words in entry.extra:
+        assert words in said, said
     assert "Traceback" not in said
     if status == EXIT_USAGE and argv[0] == "run":
         assert said.count("error:") == 1, said
         assert not report.exists(), "a usage error is found before anything is solved"
     if status == EXIT_FAIL:
         assert (report / "index.html").exists() and (report / "junit.xml").exists()
+        results = json.loads((report / "results.json").read_text())
+        assert any(row["adapter"] == "reference" and row["status"] == "ok" for row in results)
 
 
 def test_catalogue_is_large_and_distinct() -> None:
