@@ -20,8 +20,8 @@ import subprocess
 import sys
 from abc import ABC, abstractmethod
 
-from femcheck.problem import Problem
-from femcheck.solution import Solution
+from contracts.problem import Problem
+from contracts.solution import Solution
 
 #: option "solver" values every adapter understands; specific solver names are also accepted.
 GENERIC_SOLVERS = ("auto", "direct", "iterative")

@@ -20,7 +20,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from femcheck.solution import Solution, failed, load_solution
+from contracts.solution import Solution, failed, load_solution
 
 from .base import WORKER_FLAG, Adapter
 

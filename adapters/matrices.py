@@ -22,7 +22,7 @@ from typing import Callable
 import numpy as np
 import scipy.sparse as sp
 
-from femcheck.problem import Problem
+from contracts.problem import Problem
 
 
 @dataclass(frozen=True)

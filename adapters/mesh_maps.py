@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from femcheck.validation import facet_keys
-from femcheck.validation import rigid_body_modes as validation_rigid_body_modes
+from contracts.geometry import facet_keys
 
 
 def locate_facets(candidates: np.ndarray, wanted: np.ndarray, n_nodes: int, group: str,
@@ -42,15 +41,3 @@ def _as_rows(facets: np.ndarray) -> np.ndarray:
     """
     facets = np.asarray(facets)
     return facets if facets.ndim == 2 else facets.reshape(-1, 1)
-
-
-def rigid_body_modes(points: np.ndarray, centre: np.ndarray | None = None) -> np.ndarray:
-    """Rigid-body modes (n_nodes·dim, 3 or 6), interleaved dofs [u0,v0,(w0),u1,...].
-
-    They span the near-null space of the elasticity operator, which smoothed aggregation
-    (pyamg) and GAMG (PETSc) need to coarsen vector problems well. Rotations are about
-    ``centre`` (default: the points' mean); under MPI every rank must pass the same one.
-    """
-    centred = points - (points.mean(axis=0) if centre is None else centre)
-    return validation_rigid_body_modes(centred).reshape(points.size, -1)
-

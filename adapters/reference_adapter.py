@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from femcheck.problem import Problem
-from femcheck.solution import Solution
+from contracts.problem import Problem
+from contracts.solution import Solution
 
 from .base import Adapter, module_available
 

@@ -16,12 +16,14 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from femcheck.problem import Problem, nodal_field
-from femcheck.solution import Solution, SolverInfo, peak_memory_mb
+from contracts.problem import Problem, nodal_field
+from contracts.solution import Solution, SolverInfo, peak_memory_mb
 
 from .base import Adapter, library_versions, module_available
 from .material import lame_parameters, thickness
-from .mesh_maps import locate_facets, rigid_body_modes
+from contracts.rigid_modes import rigid_body_modes
+
+from .mesh_maps import locate_facets
 
 #: P1 × P1 products (load fields times test functions) are degree 2: order 2 is exact.
 LOAD_QUADRATURE_ORDER = 2

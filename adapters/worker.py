@@ -17,9 +17,9 @@ import json
 import sys
 import traceback
 
-from femcheck.cache import imported_sources
-from femcheck.problem import build_problem
-from femcheck.solution import Solution, failed, save_solution
+from contracts.sources import imported_sources
+from contracts.problem import build_problem
+from contracts.solution import Solution, failed, save_solution
 
 from . import get_adapter
 

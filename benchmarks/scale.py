@@ -28,7 +28,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from adapters.isolation import run_isolated  # noqa: E402
-from femcheck.solution import Solution  # noqa: E402
+from contracts.solution import Solution  # noqa: E402
 
 #: (n0, level) of cantilever3d and its dofs: 3 (5n+1)(n+1)² with n = n0·2^level
 LEVELS = ((2, 2), (10, 0), (2, 3), (10, 1), (2, 4), (10, 2))

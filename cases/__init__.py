@@ -1,7 +1,7 @@
 """cases: linear-elasticity problems as data.
 
 A case is a function of a refinement level (and keyword parameters) returning a
-``femcheck.problem.Problem``; ``build(name, level, **params)`` makes it deterministically
+``contracts.problem.Problem``; ``build(name, level, **params)`` makes it deterministically
 and validates it, so every solver gets the identical, checked Problem.
 
 Registered cases (``list_cases()``; ``CASES[name]`` holds each one's parameters):

@@ -35,7 +35,7 @@ import numpy as np
 from cases.meshes import (BoxRecipe, node_at, perturb as perturbed, recipe_box, rectangle,
                           with_groups)
 from cases.registry import CaseError, case, positive
-from femcheck.problem import Dirichlet, ExactSolution, Material, Mesh, Problem, Probe, Traction
+from contracts.problem import Dirichlet, ExactSolution, Material, Mesh, Problem, Probe, Traction
 
 
 def _plane_stress_constants(E: float, nu: float, plane: str) -> tuple[float, float]:

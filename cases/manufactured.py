@@ -21,7 +21,7 @@ import numpy as np
 from cases.elasticity import lame
 from cases.meshes import box, perturb as perturbed, rectangle, with_groups
 from cases.registry import CaseError, case
-from femcheck.problem import BodyForce, Dirichlet, ExactSolution, Material, Mesh, Problem
+from contracts.problem import BodyForce, Dirichlet, ExactSolution, Material, Mesh, Problem
 
 
 def _sines(x: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -35,8 +35,8 @@ from typing import Callable
 
 import numpy as np
 
-from femcheck.problem import Mesh
-from femcheck.validation import boundary_facets, signed_measures
+from contracts.problem import Mesh
+from contracts.geometry import boundary_facets, signed_measures
 
 DIAGONALS = ("right", "left", "alternating", "crossed")
 TET_PATTERNS = ("kuhn", "five")
@@ -50,7 +50,7 @@ def orient(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     Swapping the last two vertices flips the sign of a simplex's measure. Each cell is
     fixed on its own: a consistently reversed mesh and one written with an arbitrary
     vertex order per cell are both valid and load. A folded (tangled) mesh also comes out
-    positively oriented, which is why ``femcheck.validation`` rejects overlapping cells
+    positively oriented, which is why ``contracts.validation`` rejects overlapping cells
     (``TangledMesh``) after orientation, by the geometry of shared facets.
     """
     cells = np.array(cells, copy=True)

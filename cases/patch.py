@@ -16,7 +16,7 @@ import numpy as np
 
 from cases.meshes import box, perturb as perturbed, rectangle, with_groups
 from cases.registry import CaseError, case
-from femcheck.problem import Dirichlet, ExactSolution, Material, Mesh, Problem
+from contracts.problem import Dirichlet, ExactSolution, Material, Mesh, Problem
 
 
 def linear_displacement(x: np.ndarray, *, c, G) -> np.ndarray:

@@ -18,8 +18,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from femcheck.problem import Problem
-from femcheck.validation import validate
+from contracts.problem import Problem
+from contracts.validation import validate
 
 
 class CaseError(ValueError):

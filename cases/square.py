@@ -22,7 +22,7 @@ import numpy as np
 
 from cases.meshes import node_at, perturb as perturbed, rectangle, with_groups
 from cases.registry import case, positive
-from femcheck.problem import Dirichlet, Material, Problem, Probe, Traction
+from contracts.problem import Dirichlet, Material, Problem, Probe, Traction
 
 
 @case("square", dims=2, levels=(0, 1, 2, 3), has_exact=False,

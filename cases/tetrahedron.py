@@ -25,7 +25,7 @@ import numpy as np
 from cases.meshes import box, node_at, perturb as perturbed, with_groups
 from cases.patch import linear_displacement, linear_gradient
 from cases.registry import case, positive
-from femcheck.problem import Dirichlet, ExactSolution, Material, Mesh, Problem, Probe, Traction
+from contracts.problem import Dirichlet, ExactSolution, Material, Mesh, Problem, Probe, Traction
 
 
 def unit_tetrahedron() -> Mesh:

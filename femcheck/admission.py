@@ -2,7 +2,7 @@
 
 An adapter is user code; what it returns (fresh from an isolated child or read back from
 the cache) is checked here before anything analyses, caches or reports it. A Solution
-that breaks the contract (femcheck/solution.py) becomes a failed Solution whose reason
+that breaks the contract (contracts/solution.py) becomes a failed Solution whose reason
 names the adapter and what was wrong, so one bad adapter costs its own row only.
 """
 
@@ -13,8 +13,8 @@ import typing
 
 import numpy as np
 
-from femcheck.problem import Problem
-from femcheck.solution import Solution, SolverInfo, Status, failed
+from contracts.problem import Problem
+from contracts.solution import Solution, SolverInfo, Status, failed
 
 STATUSES = typing.get_args(Status)
 

@@ -207,9 +207,9 @@ def measure(selection: BenchSelection, progress=lambda message: None) -> tuple[p
     """
     from adapters import get_adapter
 
-    from femcheck.problem import build_problem
+    from contracts.problem import build_problem
     from femcheck.runner import problem_spec
-    from femcheck.solution import failed
+    from contracts.solution import failed
 
     raw, results, pending = [], [], []
     for case in selection.cases:
@@ -272,7 +272,7 @@ def _repeat(name, spec, solver, selection: BenchSelection, adapter, label, progr
 
 def harness_peak_mb() -> float:
     """This (the harness) process's peak resident memory in MiB."""
-    from femcheck.solution import peak_memory_mb
+    from contracts.solution import peak_memory_mb
 
     return peak_memory_mb()
 

@@ -29,22 +29,21 @@ import hashlib
 import inspect
 import json
 import platform
-import site
 import sys
-import sysconfig
 from dataclasses import fields, is_dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from femcheck.problem import ExactSolution, Problem
-from femcheck.solution import Solution, atomic_write, load_solution, save_solution
+from contracts.problem import ExactSolution, Problem
+from contracts.solution import Solution, atomic_write, load_solution, save_solution
+from contracts.sources import file_sha256
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CACHE_DIR = PROJECT_ROOT / ".cache" / "results"
 
 # The code the error norms are computed by (reference.errors and what it uses).
-_NORM_SOURCES = ("reference", "femcheck/problem.py")
+_NORM_SOURCES = ("reference", "contracts")
 
 
 # ---------------------------------------------------------------- content hashing
@@ -118,46 +117,6 @@ def solve_key(adapter: str, problem: Problem, options: dict, n_ranks: int, versi
 
 
 # ---------------------------------------------------------------- code manifests
-
-
-def file_sha256(path: str | Path) -> str:
-    """sha256 of a file's bytes ("missing" when it cannot be read)."""
-    try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except OSError:
-        return "missing"
-
-
-def _installed_roots() -> tuple[Path, ...]:
-    """Folders of the Python installation and its installed packages."""
-    paths = sysconfig.get_paths()
-    roots = [paths[name] for name in ("stdlib", "platstdlib", "purelib", "platlib") if name in paths]
-    roots += site.getsitepackages() + [site.getusersitepackages()]
-    return tuple(Path(root).resolve() for root in roots)
-
-
-def _is_installed(path: Path, roots: tuple[Path, ...]) -> bool:
-    return ({"site-packages", "dist-packages"} & set(path.parts)) != set() or any(
-        path.is_relative_to(root) for root in roots)
-
-
-def imported_sources() -> dict[str, str]:
-    """{absolute path: sha256} of every imported module file that is not installed code.
-
-    That is the project's packages and any user module (an adapter, a case factory)
-    imported from elsewhere: the code whose edits no version number reveals. The isolated
-    child calls this after solving, so lazily imported modules are included.
-    """
-    roots = _installed_roots()
-    manifest = {}
-    for module in list(sys.modules.values()):
-        file = getattr(module, "__file__", None)
-        if not file:
-            continue
-        path = Path(file).resolve()
-        if path.is_file() and not _is_installed(path, roots):
-            manifest[str(path)] = file_sha256(path)
-    return dict(sorted(manifest.items()))
 
 
 def changed_source(manifest: dict[str, str]) -> str | None:

@@ -109,7 +109,7 @@ def check_problems_build(case_names: list[str], levels: list[int] | None, params
 def _input_error(error: Exception) -> str:
     """An input error's own message; any other exception also names its type."""
     from cases import CaseError
-    from femcheck.validation import ProblemError
+    from contracts.validation import ProblemError
 
     if isinstance(error, (CaseError, ProblemError)):
         return str(error)

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from femcheck.problem import Problem
-from femcheck.solution import Solution
+from contracts.problem import Problem
+from contracts.solution import Solution
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from femcheck.problem import Problem
+from contracts.problem import Problem
 
 # The fixed floor: identical discretisation + direct solve, κ small.
 ROUND_OFF = 1e-10

@@ -30,8 +30,8 @@ import scipy.sparse.linalg
 
 from femcheck.compare import as_nodal_field
 from femcheck.convergence import observed_order
-from femcheck.problem import Problem
-from femcheck.validation import rigid_body_modes as validation_rigid_body_modes
+from contracts.problem import Problem
+from contracts.rigid_modes import rigid_body_modes
 
 FindingKind = Literal[
     "identical", "rigid_body", "scale", "boundary", "load", "discretisation", "unexplained"
@@ -97,16 +97,6 @@ class Diagnosis:
     def kinds(self) -> set[str]:
         """The kinds of the flagged findings."""
         return {f.kind for f in self.flagged}
-
-
-def rigid_body_modes(points: np.ndarray) -> np.ndarray:
-    """The rigid-body modes at the nodes, (n_nodes·dim, n_modes), rotations about the centroid.
-
-    1D: one translation; 2D: two translations and the rotation about z; 3D: three
-    translations and the rotations about x, y, z (femcheck.validation's modes, centred).
-    """
-    modes = validation_rigid_body_modes(points - points.mean(axis=0))
-    return modes.reshape(points.size, -1)
 
 
 def explained_fraction(residual: np.ndarray, difference: np.ndarray) -> float:
@@ -418,4 +408,4 @@ def diagnose(
     return Diagnosis(tuple(findings), norm_d, max_relative)
 
 
-__all__ = ["Diagnosis", "Finding", "diagnose", "rigid_body_modes"]
+__all__ = ["Diagnosis", "Finding", "diagnose"]

@@ -33,7 +33,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from adapters.matrices import Matrices, assemble_matrices
-from femcheck.problem import Problem, Traction
+from contracts.problem import Problem, Traction
 from reference.constraints import constraint_scale
 from reference.dynamics import DynamicSystem, Trajectory, simulate, simulate_system
 
@@ -196,7 +196,7 @@ def slender_cantilever_scene(level: int = 0) -> Scene:
     """The L/D = 20 beam under a transverse end shear (in place of the case's axial pull),
     released: bending vibration, one period of mode 1 (2π/ω₁ ≈ 57)."""
     import cases
-    from femcheck.problem import Probe
+    from contracts.problem import Probe
 
     problem = cases.build("slender_cantilever", level)
     p = problem.params

@@ -169,7 +169,7 @@ def run_suite(
     fit_levels: int | None = None,
 ) -> tuple[RunResult, Path]:
     """Run the selection end to end and write the report; returns (result, index.md)."""
-    from femcheck.checks import DEFAULT_BASELINE_DIR
+    from contracts.checks import DEFAULT_BASELINE_DIR
     from femcheck.verdict import evaluate_checks
 
     started = time.perf_counter()

@@ -21,8 +21,8 @@ import numpy as np
 
 from femcheck.admission import admit
 from femcheck.cache import ResultCache, norms_key, solve_key
-from femcheck.problem import Problem, build_problem
-from femcheck.solution import Solution, failed
+from contracts.problem import Problem, build_problem
+from contracts.solution import Solution, failed
 
 ORACLE = "reference"
 
@@ -60,7 +60,7 @@ class RunResult:
     runs: list[CaseLevel]
     rows: list[dict]
     convergence: list[dict]
-    checks: list  # femcheck.checks.CheckResult
+    checks: list  # contracts.checks.CheckResult
     environment: dict
     duration: float
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from femcheck.checks import Check, CheckResult, Tolerance, compare_to_baseline, evaluate, tolerance
+from contracts.checks import Check, CheckResult, Tolerance, compare_to_baseline, evaluate, tolerance
 from femcheck.convergence import observed_order
 from femcheck.runner import ORACLE
 

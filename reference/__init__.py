@@ -1,12 +1,11 @@
 """The reference oracle: a hand-written P1 linear-elasticity solver in the slides' notation.
 
-It implements /work/shared/FORMULATION.md (Hirai's triangles and tetrahedra, the ETH rod,
+It implements the slides' formulation (../shared/FORMULATION.md beside the checkout) (Hirai's triangles and tetrahedra, the ETH rod,
 Lagrange-multiplier and elimination Dirichlet conditions), vectorised over elements.
 
 Public API:
     solve(problem, dirichlet="lagrange", solver="auto", rtol=1e-10) -> Solution
     error_norms(problem, displacement, degree=6) -> {"l2", "h1", "energy", "*_exact"}
-    rigid_body_modes(points) -> (n_dofs, 1|3|6)
     stiffness_matrix, partial_connection_matrices, mass_matrix (scipy CSR, node-major dofs)
     external_force(problem) -> (n_dofs,)
     lame_parameters, plane_stress_lambda, effective_lame
@@ -16,7 +15,6 @@ from reference.assembly import mass_matrix, partial_connection_matrices, stiffne
 from reference.errors import error_norms
 from reference.loads import external_force, nodal_loads
 from reference.material import effective_lame, lame_parameters, plane_stress_lambda
-from reference.rigid import rigid_body_modes
 from reference.solve import solve
 
 __all__ = [
@@ -28,7 +26,6 @@ __all__ = [
     "nodal_loads",
     "partial_connection_matrices",
     "plane_stress_lambda",
-    "rigid_body_modes",
     "solve",
     "stiffness_matrix",
 ]

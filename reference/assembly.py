@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from femcheck.problem import Mesh, Problem
+from contracts.problem import Mesh, Problem
 from reference import elements, rod, simplex
 from reference.component_gradients import gradients_and_measures
 from reference.material import cross_section, effective_lame

@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from femcheck.problem import Problem, nodal_field
+from contracts.problem import Problem, nodal_field
 
 
 def constrained_dofs(problem: Problem) -> tuple[np.ndarray, np.ndarray]:

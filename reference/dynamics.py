@@ -29,7 +29,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.integrate import solve_ivp
 
-from femcheck.problem import Problem
+from contracts.problem import Problem
 from reference import constraints
 from reference.assembly import mass_matrix, partial_connection_matrices, stiffness_matrix
 from reference.loads import external_force

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from femcheck.problem import Material
+from contracts.problem import Material
 from reference import rod, tetrahedron, triangle
 from reference.material import cross_section, effective_lame
 

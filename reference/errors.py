@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from femcheck.problem import Problem
+from contracts.problem import Problem
 from reference import elements
 from reference.material import cross_section, effective_lame
 from reference.quadrature import simplex_rule

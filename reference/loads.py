@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from femcheck.problem import Problem, nodal_field
+from contracts.problem import Problem, nodal_field
 from reference import simplex
 from reference.material import cross_section
 

@@ -19,9 +19,9 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse.linalg as spla
 
-from femcheck.problem import Problem
+from contracts.problem import Problem
 from reference.dynamics import dynamic_system
-from reference.rigid import rigid_body_modes
+from contracts.rigid_modes import rigid_body_modes
 
 #: Above this many free dofs the dense damped eigenproblem (2n × 2n) is refused.
 DENSE_LIMIT = 3000

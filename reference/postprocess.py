@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from femcheck.problem import Material
+from contracts.problem import Material
 from reference import elements
 from reference.material import cross_section, effective_lame
 

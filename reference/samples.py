@@ -12,7 +12,7 @@ from itertools import permutations
 
 import numpy as np
 
-from femcheck.problem import Mesh
+from contracts.problem import Mesh
 
 
 def boundary_facets(cells: np.ndarray) -> np.ndarray:

@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from femcheck.problem import (BodyForce, Dirichlet, Material, Mesh, PointLoad, Problem,
-                              Traction)
+from contracts.problem import BodyForce, Dirichlet, Material, Mesh, PointLoad, Problem, Traction
 
 
 def structured_triangles(nx: int, ny: int, length: float, height: float):

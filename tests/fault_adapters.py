@@ -33,7 +33,7 @@ class ShiftedAdapter(SkfemAdapter):
 
 
 # ---------------------------------------------------------------- the adapter boundary
-# Each breaks the Solution contract (femcheck/solution.py) in one way; the harness must
+# Each breaks the Solution contract (contracts/solution.py) in one way; the harness must
 # reject the result with a message naming the adapter and what was wrong, and go on.
 # They wrap the oracle (fast, no framework needed) and run through the real isolated path.
 

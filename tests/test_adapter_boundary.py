@@ -16,7 +16,7 @@ import cases
 from femcheck.admission import admit
 from femcheck.cli import EXIT_FAIL, main
 from femcheck.harness import run_suite
-from femcheck.solution import Solution, load_solution, save_solution
+from contracts.solution import Solution, load_solution, save_solution
 
 FAULTS = "tests.fault_adapters"
 

@@ -11,10 +11,11 @@ import pytest
 
 from adapters import ADAPTERS, get_adapter
 from adapters.material import lame_parameters
-from adapters.mesh_maps import locate_facets, rigid_body_modes
-from femcheck.solution import load_solution, save_solution
-from femcheck.problem import Material
-from femcheck.solution import Solution, SolverInfo
+from adapters.mesh_maps import locate_facets
+from contracts.rigid_modes import rigid_body_modes
+from contracts.solution import load_solution, save_solution
+from contracts.problem import Material
+from contracts.solution import Solution, SolverInfo
 
 from adapter_problems import box, plate
 

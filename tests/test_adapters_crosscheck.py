@@ -15,8 +15,8 @@ import scipy.sparse.linalg as spla
 
 from adapters import get_adapter
 from femcheck.conditioning import roundoff_tolerance
-from femcheck.problem import Problem
-from femcheck.solution import Solution
+from contracts.problem import Problem
+from contracts.solution import Solution
 
 from adapter_problems import box, permuted, plate
 

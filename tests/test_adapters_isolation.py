@@ -108,7 +108,7 @@ def test_a_diverged_ksp_is_a_failed_solution_with_the_reason():
 
 
 def build_from_spec(spec: dict):
-    from femcheck.problem import build_problem
+    from contracts.problem import build_problem
 
     return build_problem(spec)
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from femcheck.problem import Material, Mesh, Problem
+from contracts.problem import Material, Mesh, Problem
 from reference import assembly, elements, rod, simplex, sparsity, tetrahedron, triangle
 from reference.component_gradients import gradients_and_measures
 from reference.material import cross_section

@@ -8,8 +8,8 @@ import numpy as np
 
 import cases
 from femcheck.cache import ResultCache, solve_key
-from femcheck.solution import load_solution, save_solution
-from femcheck.solution import Solution, SolverInfo
+from contracts.solution import load_solution, save_solution
+from contracts.solution import Solution, SolverInfo
 
 VERSIONS = {"scikit-fem": "12.0.2", "numpy": "1.24.2"}
 
@@ -80,9 +80,9 @@ def test_peak_memory_of_a_child_is_its_own_not_its_parents():
 
     ballast = np.ones(80 * 2**20 // 8)  # the parent holds 80 MiB more than a fresh interpreter
     ballast[::4096] += 1.0  # touch every page
-    child = subprocess.run([sys.executable, "-c", "from femcheck.solution import peak_memory_mb; "
+    child = subprocess.run([sys.executable, "-c", "from contracts.solution import peak_memory_mb; "
                             "print(peak_memory_mb())"], capture_output=True, text=True, check=True)
-    from femcheck.solution import peak_memory_mb
+    from contracts.solution import peak_memory_mb
 
     assert peak_memory_mb() > 80
     # a bare interpreter with numpy needs ~30-60 MiB: far below the parent's peak

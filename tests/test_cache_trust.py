@@ -152,13 +152,13 @@ def test_an_edited_user_adapter_module_is_solved_again_and_fails(tmp_path, monke
 
 
 def test_an_edited_project_module_the_child_imported_invalidates_its_results(tmp_path, monkeypatch):
-    # femcheck/validation.py was outside the old code hash; the child's manifest lists it
+    # contracts/validation.py was outside the old code hash; the child's manifest lists it
     import femcheck.cache
-    import femcheck.validation
+    import contracts.validation
 
     case_file = _write_case(tmp_path)
     _run_case_file(tmp_path, case_file, adapters=("reference",))
-    validation = str(Path(femcheck.validation.__file__).resolve())
+    validation = str(Path(contracts.validation.__file__).resolve())
     entries = [femcheck.cache.load_solution(path) for path in (tmp_path / "cache").glob("*.npz")]
     assert [validation in entry.extra["code_manifest"] for entry in entries] == [True]
     real_sha256 = femcheck.cache.file_sha256
@@ -204,7 +204,7 @@ def test_tampered_error_norms_are_recomputed_not_used(tmp_path):
 
 
 def test_a_tampered_cached_solution_is_solved_again(tmp_path):
-    from femcheck.solution import load_solution, save_solution
+    from contracts.solution import load_solution, save_solution
 
     run = dict(case_names=["square"], levels=[0], adapter_names=["reference", "skfem"])
     _run(tmp_path, **run)
@@ -220,7 +220,7 @@ def test_a_tampered_cached_solution_is_solved_again(tmp_path):
 WRITER = """\
 import sys
 import numpy as np
-from femcheck.solution import Solution, load_solution, save_solution
+from contracts.solution import Solution, load_solution, save_solution
 
 path, writer, n_writes = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 failures = 0
@@ -270,7 +270,7 @@ def test_plots_are_cached_in_the_chosen_cache_dir_and_not_without_a_cache(tmp_pa
 
 
 def test_the_child_lists_project_and_user_modules_but_no_installed_package(tmp_path):
-    from femcheck.cache import imported_sources
+    from contracts.sources import imported_sources
 
     user = tmp_path / "user_case_factory.py"
     user.write_text("VALUE = 1\n")
@@ -278,7 +278,7 @@ def test_the_child_lists_project_and_user_modules_but_no_installed_package(tmp_p
         import json, sys
         sys.path.insert(0, {str(tmp_path)!r})
         import numpy, scipy.sparse, user_case_factory
-        from femcheck.cache import imported_sources
+        from contracts.sources import imported_sources
         print(json.dumps(imported_sources()))""")], capture_output=True, text=True, check=True)
     manifest = json.loads(child.stdout)
     assert str(user.resolve()) in manifest

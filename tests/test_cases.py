@@ -21,8 +21,9 @@ from cases.cantilever import tip_deflection
 from cases.elasticity import lame, stress
 from cases.manufactured import sine_body_force
 from mesh_files import write_gmsh_rectangle
-from femcheck.problem import Problem
-from femcheck.validation import boundary_facets, signed_measures, validate
+from contracts.problem import Problem
+from contracts.geometry import boundary_facets, signed_measures
+from contracts.validation import validate
 
 BUILT_IN = [info.name for info in cases.list_cases() if not info.required]
 

@@ -1,4 +1,4 @@
-"""Tests of femcheck.checks: tolerance checks, their messages, and baselines."""
+"""Tests of contracts.checks: tolerance checks, their messages, and baselines."""
 
 import json
 import math
@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from femcheck.checks import (
+from contracts.checks import (
     DEFAULT_TOLERANCES,
     Check,
     Tolerance,

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from femcheck.compare import compare_fields, compare_solutions, relative_difference
-from femcheck.problem import Dirichlet, Material, Mesh, Probe, Problem
-from femcheck.solution import Solution, failed
+from contracts.problem import Dirichlet, Material, Mesh, Probe, Problem
+from contracts.solution import Solution, failed
 
 # Exact arithmetic on these small hand-made fields: only float round-off remains.
 ROUNDOFF = 1e-14

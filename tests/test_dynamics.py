@@ -19,6 +19,7 @@ from scipy.integrate import solve_ivp
 
 import cases
 import reference
+from contracts.rigid_modes import rigid_body_modes
 from cases.dynamics import damping_of, load_schedule_of
 from reference.constraints import constrained_dofs
 from reference.dynamics import (damping_matrix, dynamic_system, explicit_euler_critical_step,
@@ -63,7 +64,7 @@ def test_kelvin_voigt_matrix_is_K_with_the_viscous_constants(plane):
     other = damping_matrix(problem, C_VISCOUS, 0.2)
     assert abs(other - (C_VISCOUS / E) * K).max() > 1e-2 * abs(C).max()
     # C annihilates rigid motion (no viscous force without a strain rate); rounding only
-    rigid = reference.rigid_body_modes(problem.mesh.points)
+    rigid = rigid_body_modes(problem.mesh.points)
     assert np.abs(other @ rigid).max() <= 1e-12 * abs(other).max() * np.abs(rigid).max()
 
 

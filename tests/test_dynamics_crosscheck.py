@@ -19,7 +19,7 @@ import cases
 from adapters.matrices import MATRIX_ASSEMBLERS, assemble_matrices
 from cases.dynamics import CANTILEVER_BETA_L
 from femcheck import dynamics_check as dc
-from femcheck.problem import Material, Mesh, Problem
+from contracts.problem import Material, Mesh, Problem
 
 from adapter_problems import box, permuted, plate
 

@@ -2,7 +2,7 @@
 the parameter, never a numpy traceback from deep inside a builder or solver.
 
 - A material parameter given as text (``--param nu=abc``) or as a bool is rejected by the
-  case registry before the builder runs (``CaseError``) and by ``femcheck.validation`` for
+  case registry before the builder runs (``CaseError``) and by ``contracts.validation`` for
   a Problem built by hand (``InvalidMaterial``), naming the parameter and its value.
 - An E so small or large that the solve's numbers leave double precision (E = 1e-300,
   1e300) is rejected naming E and the usable range; an E inside that range, however
@@ -18,7 +18,7 @@ import pytest
 
 import cases
 from cases.registry import CaseError, positive
-from femcheck.validation import InvalidLoad, InvalidMaterial, usable_E_range
+from contracts.validation import InvalidLoad, InvalidMaterial, usable_E_range
 
 
 @pytest.mark.parametrize("name,params,culprit", [

@@ -19,9 +19,10 @@ from hypothesis import HealthCheck, assume, given, settings, strategies as st
 from scipy.spatial import Delaunay
 
 from cases.meshes import orient
-from femcheck.problem import BodyForce, Dirichlet, Material, Mesh, PointLoad, Problem
+from contracts.problem import BodyForce, Dirichlet, Material, Mesh, PointLoad, Problem
 from femcheck.stress.quality import radius_ratio
-from femcheck.validation import boundary_facets, validate
+from contracts.geometry import boundary_facets
+from contracts.validation import validate
 
 MIN_RADIUS_RATIO = 0.1
 SETTINGS = dict(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
@@ -67,7 +68,7 @@ def _stiffness(problem: Problem) -> np.ndarray:
 @settings(**SETTINGS)
 @given(problems())
 def test_stiffness_is_symmetric_semidefinite_with_the_rigid_kernel(problem):
-    from reference import rigid_body_modes
+    from contracts.rigid_modes import rigid_body_modes
 
     K = _stiffness(problem)
     scale = np.abs(K).max()

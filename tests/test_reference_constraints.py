@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from femcheck.problem import BodyForce, Dirichlet, Material, PointLoad, Problem, Traction
+from contracts.problem import BodyForce, Dirichlet, Material, PointLoad, Problem, Traction
 from reference import external_force, solve
 from reference.constraints import constrained_dofs
 from reference.samples import box_mesh, rectangle_mesh

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from femcheck.problem import Dirichlet, ExactSolution, Material, Problem
+from contracts.problem import Dirichlet, ExactSolution, Material, Problem
 from reference import error_norms, solve, stiffness_matrix
 from reference.quadrature import simplex_rule
 from reference.samples import box_mesh, interval_mesh, rectangle_mesh

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 
-from femcheck.problem import Dirichlet, Material, Problem, Traction
+from contracts.problem import Dirichlet, Material, Problem, Traction
 from reference import external_force, solve, stiffness_matrix
 from reference.constraints import constrained_dofs, elimination_system
 from reference.samples import box_mesh

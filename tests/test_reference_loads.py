@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from femcheck.problem import BodyForce, Material, Mesh, PointLoad, Problem, Traction
+from contracts.problem import BodyForce, Material, Mesh, PointLoad, Problem, Traction
 from reference import nodal_loads
 from reference.samples import box_mesh, rectangle_mesh
 

@@ -8,7 +8,7 @@ direct solve on a well-conditioned small system: 1e-12 relative to the field's m
 import numpy as np
 import pytest
 
-from femcheck.problem import Dirichlet, Material, Problem
+from contracts.problem import Dirichlet, Material, Problem
 from reference import solve
 from reference.postprocess import element_strains, voigt_strain
 from reference.samples import box_mesh, rectangle_mesh

@@ -9,7 +9,7 @@ u_x = (1−ν²)σx/E, u_y = −ν(1+ν)σy/E.
 import numpy as np
 import pytest
 
-from femcheck.problem import Dirichlet, Material, PointLoad, Problem, Traction
+from contracts.problem import Dirichlet, Material, PointLoad, Problem, Traction
 from reference import effective_lame, lame_parameters, plane_stress_lambda, solve
 from reference.samples import rectangle_mesh
 

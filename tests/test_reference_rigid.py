@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from femcheck.problem import Material, Problem
-from reference import rigid_body_modes, stiffness_matrix
+from contracts.problem import Material, Problem
+from contracts.rigid_modes import rigid_body_modes
+from reference import stiffness_matrix
 from reference.samples import box_mesh, rectangle_mesh
 
 

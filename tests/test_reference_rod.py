@@ -7,7 +7,7 @@ P1 space), so every check is to direct-solve rounding, 1e-12 relative.
 import numpy as np
 import pytest
 
-from femcheck.problem import BodyForce, Dirichlet, Material, PointLoad, Problem, Traction
+from contracts.problem import BodyForce, Dirichlet, Material, PointLoad, Problem, Traction
 from reference import solve, stiffness_matrix
 from reference.assembly import assemble, element_dofs
 from reference.constraints import elimination_system

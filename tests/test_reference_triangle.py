@@ -8,7 +8,7 @@ except where a tolerance is stated.
 import numpy as np
 import pytest
 
-from femcheck.problem import Dirichlet, Material, Mesh, Problem, Traction
+from contracts.problem import Dirichlet, Material, Mesh, Problem, Traction
 from reference import external_force, partial_connection_matrices, solve, stiffness_matrix
 from reference.material import effective_lame
 from reference.triangle import connection_matrices, gradient_vectors, signed_area

@@ -144,7 +144,8 @@ def test_cg_amg_iterations_stay_in_the_band(adapter_name, solver):
 def test_amg_without_rigid_body_modes_needs_many_more_iterations():
     """The near-null space is what keeps the counts low: plain SA-AMG (B = constants per
     component only) on the same system takes far more iterations: the band can fail."""
-    from reference import constraints, rigid_body_modes
+    from contracts.rigid_modes import rigid_body_modes
+    from reference import constraints
     from reference.assembly import stiffness_matrix
     from reference.linear_solvers import cg_amg_solve
     from reference.loads import external_force

@@ -1,4 +1,4 @@
-"""femcheck.validation: every kind of bad input raises its own error class naming the culprit.
+"""contracts.validation: every kind of bad input raises its own error class naming the culprit.
 
 Each test breaks one thing in a valid Problem (the slides' square refined once: 15 nodes,
 16 triangles; or a small 3D case) and asserts the error class and that the message names
@@ -15,10 +15,10 @@ import pytest
 
 import cases
 from cases import meshes
-from femcheck import validation as v
-from femcheck.validation import signed_measures
-from femcheck.problem import (BodyForce, Dirichlet, Material, Mesh, PointLoad, Probe,
-                              Traction)
+from contracts import validation as v
+from contracts import geometry, rigid_modes
+from contracts.geometry import signed_measures
+from contracts.problem import BodyForce, Dirichlet, Material, Mesh, PointLoad, Probe, Traction
 
 
 @pytest.fixture
@@ -243,8 +243,8 @@ def test_facet_indexing_missing_node(square):
 def test_interior_facet_in_a_group(square):
     # Edge of element 0 that is shared with another element: not on the boundary.
     cells = square.mesh.cells
-    interior = v.cell_facets(cells)
-    keys = v.facet_keys(interior, square.mesh.n_nodes)
+    interior = geometry.cell_facets(cells)
+    keys = geometry.facet_keys(interior, square.mesh.n_nodes)
     _, counts = np.unique(keys, return_counts=True)
     shared = interior[np.isin(keys, np.unique(keys)[counts == 2])][0]
     wall = np.vstack([square.mesh.boundaries["wall"], shared])
@@ -291,7 +291,7 @@ def test_invalid_components(square):
 
 
 def test_conflicting_dirichlet_values(square):
-    boundaries = {**square.mesh.boundaries, "boundary": v.boundary_facets(square.mesh.cells)}
+    boundaries = {**square.mesh.boundaries, "boundary": geometry.boundary_facets(square.mesh.cells)}
     values = np.ones((square.mesh.n_nodes, 2))
     problem = replace(with_mesh(square, boundaries=boundaries),
                       dirichlet=(Dirichlet("wall", (0, 1)), Dirichlet("boundary", (0,), values)))
@@ -330,9 +330,9 @@ def test_single_node_fully_fixed_leaves_rotation_free(square):
     # The Problem contract has no single-node groups in 2D (facets are edges), so the
     # rank test is exercised directly on the constrained dofs (node 4: x and y).
     points, cells = square.mesh.points, square.mesh.cells
-    _, free = v.free_rigid_body_motions(points, cells, np.array([4, 4]), np.array([0, 1]))
+    _, free = rigid_modes.free_rigid_body_motions(points, cells, np.array([4, 4]), np.array([0, 1]))
     assert free == {0: ["rotation about z"]}
-    _, free = v.free_rigid_body_motions(points, cells, np.array([4, 4, 0]), np.array([0, 1, 1]))
+    _, free = rigid_modes.free_rigid_body_motions(points, cells, np.array([4, 4, 0]), np.array([0, 1, 1]))
     assert free == {}  # a second node fixed in y stops the rotation
 
 
@@ -354,7 +354,7 @@ def test_3d_two_nodes_fixed_leave_rotation_about_their_line():
     beam = cases.build("cantilever3d", 0)
     points, cells = beam.mesh.points, beam.mesh.cells
     a, b = 0, len(points) - 1  # opposite corners of the box
-    _, free = v.free_rigid_body_motions(points, cells, np.repeat([a, b], 3),
+    _, free = rigid_modes.free_rigid_body_motions(points, cells, np.repeat([a, b], 3),
                                         np.tile([0, 1, 2], 2))
     (words,) = free.values()
     axis = (points[b] - points[a]) / np.abs(points[b] - points[a]).max()
@@ -376,10 +376,10 @@ def test_unconstrained_second_component_is_named(square):
 def test_1d_needs_one_fixed_node():
     points = np.linspace(0.0, 1.0, 5)[:, None]
     cells = np.stack([np.arange(4), np.arange(1, 5)], axis=1)
-    _, free = v.free_rigid_body_motions(points, cells, np.array([], dtype=int),
+    _, free = rigid_modes.free_rigid_body_motions(points, cells, np.array([], dtype=int),
                                         np.array([], dtype=int))
     assert free == {0: ["translation in x"]}
-    _, free = v.free_rigid_body_motions(points, cells, np.array([0]), np.array([0]))
+    _, free = rigid_modes.free_rigid_body_motions(points, cells, np.array([0]), np.array([0]))
     assert free == {}
 
 
@@ -418,6 +418,6 @@ def test_facet_sides_agree_with_geometry(dim):
     points = rng.normal(size=(100, dim))
     cells = meshes.orient(points, np.array([rng.choice(100, dim + 1, replace=False)
                                             for _ in range(500)]))
-    facets = v.cell_facets(cells)
+    facets = geometry.cell_facets(cells)
     positive = signed_measures(points, np.column_stack([facets, cells.ravel()])) > 0
-    np.testing.assert_array_equal(v.facet_sides(cells).ravel() == 0, positive)
+    np.testing.assert_array_equal(geometry.facet_sides(cells).ravel() == 0, positive)

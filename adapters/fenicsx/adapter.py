@@ -25,12 +25,14 @@ import time
 
 import numpy as np
 
-from femcheck.problem import Problem, nodal_field
-from femcheck.solution import Solution, SolverInfo, peak_memory_mb
+from contracts.problem import Problem, nodal_field
+from contracts.solution import Solution, SolverInfo, peak_memory_mb
 
 from ..base import Adapter, module_available
 from ..material import lame_parameters, thickness
-from ..mesh_maps import locate_facets, rigid_body_modes
+from contracts.rigid_modes import rigid_body_modes
+
+from ..mesh_maps import locate_facets
 
 #: "native_mesh": "auto" builds a recipe mesh natively from this many dofs (below it the
 #: array path, which every case takes, is as fast)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from femcheck.problem import Problem
+from contracts.problem import Problem
 
 from ..material import thickness
 from ..matrices import (Matrices, constrained_in_node_major, damping_constants, in_node_major,

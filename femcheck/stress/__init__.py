@@ -185,7 +185,7 @@ def study_scaling(options: dict, folder: Path) -> StudyResult:
                      "validation accepts every scaled problem" if invalid.empty else
                      "validation REJECTS scaled problems (validation side): " + "; ".join(
                          f"{r.case} E={r.E:g} ℓ={r.length_scale:g}: {r.validation}" for r in invalid.itertuples())))
-    for column, side in (("validation_rejects_conflict", "validation (femcheck.validation)"),
+    for column, side in (("validation_rejects_conflict", "validation (contracts.validation)"),
                          ("oracle_rejects_conflict", "the oracle (reference.constraints.constrained_dofs)")):
         tested = summary[summary[column].notna()]
         missed = tested[~tested[column].astype(bool)]
@@ -199,7 +199,7 @@ def study_scaling(options: dict, folder: Path) -> StudyResult:
     blind = summary[~summary["baseline_detects_change"].astype(bool)]
     findings.append(("ok" if blind.empty else "warn",
                      "a baseline check notices a 1e-6 change of the strain energy at every scale" if blind.empty else
-                     f"harness side (femcheck.checks tolerance 'baseline', femcheck.verdict's probe floor): a "
+                     f"harness side (contracts.checks tolerance 'baseline', femcheck.verdict's probe floor): a "
                      f"relative change of {RELATIVE_CHANGE:g} in the strain energy PASSES the baseline check at "
                      + ", ".join(f"{r.case} E={r.E:g} ℓ={r.length_scale:g}" for r in blind.itertuples())
                      + " — an absolute floor swamps small energies or probes: the baselines stop "

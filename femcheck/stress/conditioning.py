@@ -24,7 +24,7 @@ import pandas as pd
 import scipy.linalg
 import scipy.sparse.linalg as spla
 
-from femcheck.problem import BodyForce, Dirichlet, Material, Mesh, Problem
+from contracts.problem import BodyForce, Dirichlet, Material, Mesh, Problem
 
 # Below this many free dofs both extreme eigenvalues come from a dense eigvalsh.
 DENSE_FREE_DOFS = 600

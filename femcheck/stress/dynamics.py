@@ -27,7 +27,7 @@ import pandas as pd
 import scipy.linalg
 import scipy.sparse.linalg as spla
 
-from femcheck.problem import Problem
+from contracts.problem import Problem
 
 # Above this many free dofs ω_max comes from eigsh instead of a dense eigh.
 DENSE_FREE_DOFS = 1500

@@ -32,7 +32,7 @@ from itertools import combinations
 import numpy as np
 import pandas as pd
 
-from femcheck.problem import BodyForce, Dirichlet, ExactSolution, Material, Mesh, Problem
+from contracts.problem import BodyForce, Dirichlet, ExactSolution, Material, Mesh, Problem
 
 # The manufactured field of cases.manufactured2d's defaults (A, k), reused on other meshes.
 SINE_A = (1.0, 0.5)
@@ -181,7 +181,7 @@ def relative_errors(problem: Problem) -> dict[str, float]:
 
 
 def _row(family: str, parameter: float, mesh: Mesh) -> dict:
-    from femcheck.validation import validate
+    from contracts.validation import validate
 
     problem = sine_problem(mesh)
     validate(problem)  # a family that produced a degenerate element stops here, named

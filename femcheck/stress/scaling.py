@@ -9,10 +9,10 @@ round-off: ``scale_invariance_study`` checks that for every solver in ``SOLVERS`
 three and scikit-fem's direct solve, in-process) over E and ℓ spanning 15 and 12 decades,
 and also asks whether the pieces of femcheck that hold tolerances still work at each scale:
 
-- validation (``femcheck.validation.validate``) must accept every scaled Problem, and still
+- validation (``contracts.validation.validate``) must accept every scaled Problem, and still
   reject one with conflicting Dirichlet values (1 % apart) — as must the oracle's own
   ``reference.constraints.constrained_dofs``;
-- a baseline check (``femcheck.checks`` tolerance "baseline") of the strain energy must
+- a baseline check (``contracts.checks`` tolerance "baseline") of the strain energy must
   still detect a relative change of 1e-6.
 
 Powers of ten are not exact in binary, so scaling itself perturbs K and f at ~1e-16
@@ -28,8 +28,8 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from femcheck.problem import ExactSolution, Problem
-from femcheck.solution import Solution
+from contracts.problem import ExactSolution, Problem
+from contracts.solution import Solution
 
 MODULI = (1e-3, 1.0, 1e6, 1e12)
 LENGTHS = (1e-6, 1e-3, 1.0, 1e3, 1e6)
@@ -92,7 +92,7 @@ def dimensionless(problem: Problem, solution: Solution, length: float, modulus: 
 
 def validation_outcome(problem: Problem) -> str:
     """"ok", or the error validate raised (the class name and message)."""
-    from femcheck.validation import ProblemError, validate
+    from contracts.validation import ProblemError, validate
 
     try:
         validate(problem)
@@ -104,7 +104,7 @@ def validation_outcome(problem: Problem) -> str:
 def conflict_detection(problem: Problem) -> dict[str, bool | None]:
     """Does validation (and the oracle) still reject Dirichlet values 1 % apart at this scale?
     None when the Problem has no nonzero prescribed values to duplicate."""
-    from femcheck.validation import ConflictingDirichlet, validate
+    from contracts.validation import ConflictingDirichlet, validate
     from reference.constraints import constrained_dofs
 
     condition = next((d for d in problem.dirichlet if d.values is not None and np.any(d.values)), None)
@@ -128,7 +128,7 @@ def conflict_detection(problem: Problem) -> dict[str, bool | None]:
 
 def baseline_detects_change(energy: float) -> bool:
     """Whether the default baseline tolerance fails an energy changed by RELATIVE_CHANGE."""
-    from femcheck.checks import make_check
+    from contracts.checks import make_check
 
     check = make_check("strain_energy", energy, "baseline", kind="baseline")
     return not check.evaluate(energy * (1.0 + RELATIVE_CHANGE)).passed
@@ -140,7 +140,7 @@ def scale_invariance_study(cases_and_levels=(("cantilever", 1, {"L": 4.0, "D": 1
     """One row per case × E × ℓ × solver: the dimensionless differences to the unscaled
     solve and whether they are within tolerance, plus the validation/baseline probes."""
     import cases
-    from femcheck.checks import tolerance
+    from contracts.checks import tolerance
     from femcheck.conditioning import roundoff_tolerance
     from femcheck.runner import equilibrium_residual
     from reference import error_norms

@@ -26,6 +26,8 @@ from typing import Callable, Literal, Sequence
 
 import numpy as np
 
+from contracts.geometry import max_edge_length
+
 PlaneMode = Literal["strain", "stress"]
 
 
@@ -204,17 +206,6 @@ def build_problem(spec: dict) -> "Problem":
     module_name, _, function_name = spec["factory"].partition(":")
     factory = getattr(importlib.import_module(module_name), function_name)
     return factory(*spec.get("args", ()), **spec.get("kwargs", {}))
-
-
-def max_edge_length(points: np.ndarray, cells: np.ndarray) -> float:
-    """Largest edge length over all simplices (vectorised over cells)."""
-    n_vertices = cells.shape[1]
-    longest = 0.0
-    for i in range(n_vertices):  # loops over the ≤ 6 edges of a simplex, not over cells
-        for j in range(i + 1, n_vertices):
-            edge = points[cells[:, j]] - points[cells[:, i]]
-            longest = max(longest, float(np.sqrt((edge**2).sum(axis=1)).max()))
-    return longest
 
 
 def nodal_field(values: np.ndarray | Sequence[float], n_nodes: int, dim: int) -> np.ndarray:

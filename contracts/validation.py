@@ -22,14 +22,14 @@ motion.
 from __future__ import annotations
 
 import numbers
-from itertools import combinations
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from femcheck.problem import Problem
+from contracts.geometry import (boundary_facets, cell_facets, facet_keys, facet_sides,
+                                longest_edges, signed_measures)
+from contracts.problem import Problem
+from contracts.rigid_modes import free_rigid_body_motions
 
 # How many culprit indices a message lists before "…".
 _SHOWN = 10
@@ -124,72 +124,6 @@ class InvalidProbe(ProblemError):
 
 class RigidBodyMotion(ProblemError):
     """Dirichlet conditions leave a rigid-body motion of some mesh component free."""
-
-
-# --------------------------------------------------------------------------------------
-# Mesh-topology primitives (shared with cases.meshes)
-
-
-def signed_measures(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
-    """Signed length (1D), area (2D) or volume (3D) of every simplex.
-
-    Positive for increasing x (1D), counter-clockwise triangles and right-handed tetrahedra:
-    the slides' Δ and V.
-    """
-    dim = points.shape[1]
-    edges = points[cells[:, 1:]] - points[cells[:, :1]]  # (n_cells, dim, dim): rows = edges
-    if dim == 1:
-        return edges[:, 0, 0]
-    if dim == 2:
-        return 0.5 * (edges[:, 0, 0] * edges[:, 1, 1] - edges[:, 0, 1] * edges[:, 1, 0])
-    a, b, c = edges[:, 0], edges[:, 1], edges[:, 2]  # triple product: 3x faster than det
-    return (a[:, 0] * (b[:, 1] * c[:, 2] - b[:, 2] * c[:, 1])
-            - a[:, 1] * (b[:, 0] * c[:, 2] - b[:, 2] * c[:, 0])
-            + a[:, 2] * (b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0])) / 6.0
-
-
-def longest_edges(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
-    """Longest edge length of every simplex."""
-    longest = np.zeros(cells.shape[0])
-    for i, j in combinations(range(cells.shape[1]), 2):  # ≤ 6 edges per simplex
-        edge = points[cells[:, j]] - points[cells[:, i]]
-        np.maximum(longest, np.einsum("nd,nd->n", edge, edge), out=longest)
-    return np.sqrt(longest)
-
-
-def cell_facets(cells: np.ndarray) -> np.ndarray:
-    """All facets of all cells, nodes sorted within each facet: (n_cells·(d+1), d).
-
-    Facet k of cell c is row c·(d+1) + k and omits the cell's k-th node.
-    """
-    n_vertices = cells.shape[1]
-    facets = np.stack([np.delete(cells, k, axis=1) for k in range(n_vertices)], axis=1)
-    return np.sort(facets.reshape(-1, n_vertices - 1), axis=1)
-
-
-def facet_keys(facets: np.ndarray, n_nodes: int) -> np.ndarray:
-    """One hashable scalar per facet (node order ignored), for np.unique / np.isin."""
-    facets = np.sort(np.asarray(facets, dtype=np.int64), axis=1)
-    width = facets.shape[1]
-    if float(n_nodes) ** width < 2.0**62:
-        keys = np.zeros(facets.shape[0], dtype=np.int64)
-        for column in range(width):
-            keys = keys * n_nodes + facets[:, column]
-        return keys
-    # Too many nodes to pack into an int64: compare the raw bytes of each row.
-    facets = np.ascontiguousarray(facets)
-    return facets.view(np.dtype((np.void, facets.itemsize * width))).ravel()
-
-
-def boundary_facets(cells: np.ndarray, n_nodes: int | None = None) -> np.ndarray:
-    """Facets belonging to exactly one cell (sorted node indices), in cell order."""
-    if n_nodes is None:
-        n_nodes = int(cells.max()) + 1
-    facets = cell_facets(cells)
-    _, first, counts = np.unique(
-        facet_keys(facets, n_nodes), return_index=True, return_counts=True
-    )
-    return facets[np.sort(first[counts == 1])]
 
 
 # --------------------------------------------------------------------------------------
@@ -325,26 +259,6 @@ def _check_measures(points: np.ndarray, cells: np.ndarray,
             inverted,
         )
     return measure, longest
-
-
-def facet_sides(cells: np.ndarray) -> np.ndarray:
-    """For a positively oriented cell, the side of facet k (its nodes sorted) on which the
-    omitted vertex k lies, as the parity (0/1) of the permutation taking the cell's vertex
-    order to (sorted facet, vertex k): (n_cells, d+1), no geometry needed.
-
-    The simplex (sorted facet, vertex k) has the cell's own vertices, so its signed measure
-    is the cell's times the sign of that permutation. Sorting the other vertices takes as
-    many swaps as their inversions; moving vertex k to the end takes d − k more.
-    """
-    n_vertices = cells.shape[1]
-    greater = cells[:, :, None] > cells[:, None, :]  # greater[c, i, j]: cell[i] > cell[j]
-    before = np.triu(np.ones((n_vertices, n_vertices), dtype=bool), 1)  # i < j
-    inversions = (greater & before).sum(axis=(1, 2))
-    # inversions involving vertex k: a later vertex smaller than it, an earlier one larger
-    with_k = ((greater & before).sum(axis=2)
-              + (greater.transpose(0, 2, 1) & before.T).sum(axis=2))
-    moves = n_vertices - 1 - np.arange(n_vertices)
-    return (inversions[:, None] - with_k + moves) % 2
 
 
 def _check_tangled(points: np.ndarray, cells: np.ndarray) -> None:
@@ -710,36 +624,6 @@ def _check_float_range(problem: Problem, points: np.ndarray, measures: np.ndarra
                           f"outside {bounds}; rescale the units")
 
 
-# --------------------------------------------------------------------------------------
-# Rigid-body motion
-
-
-def rigid_body_mode_names(dim: int) -> list[str]:
-    """Names of the rigid-body modes, in the column order of ``rigid_body_modes``."""
-    translations = [f"translation in {AXES[i]}" for i in range(dim)]
-    rotations = {1: [], 2: ["rotation about z"],
-                 3: ["rotation about x", "rotation about y", "rotation about z"]}[dim]
-    return translations + rotations
-
-
-def rigid_body_modes(x: np.ndarray) -> np.ndarray:
-    """Rigid-body displacement modes at points x (n, dim) about the origin: (n, dim, n_modes).
-
-    Translations along each axis, then infinitesimal rotations ω × x (about z in 2D; about
-    x, y, z in 3D).
-    """
-    n, dim = x.shape
-    modes = np.zeros((n, dim, {1: 1, 2: 3, 3: 6}[dim]))
-    modes[:, np.arange(dim), np.arange(dim)] = 1.0
-    if dim == 2:
-        modes[:, 0, 2], modes[:, 1, 2] = -x[:, 1], x[:, 0]
-    elif dim == 3:
-        for axis in range(3):  # ω = e_axis: (e_axis × x)_b = x_a for the cyclic (axis, a, b)
-            a, b = (axis + 1) % 3, (axis + 2) % 3
-            modes[:, b, 3 + axis], modes[:, a, 3 + axis] = x[:, a], -x[:, b]
-    return modes
-
-
 def _constrained_dofs(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
     """Unique constrained (node, component) pairs over all Dirichlet conditions."""
     dim = problem.dim
@@ -750,64 +634,6 @@ def _constrained_dofs(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
     ]
     dofs = np.unique(np.concatenate(dofs)) if dofs else np.zeros(0, dtype=np.int64)
     return dofs // dim, dofs % dim
-
-
-def free_rigid_body_motions(points: np.ndarray, cells: np.ndarray, nodes: np.ndarray,
-                            components: np.ndarray, rtol: float = 1e-10
-                            ) -> tuple[np.ndarray, dict[int, list[str]]]:
-    """Rigid-body motions left free by constraining ``components`` at ``nodes``.
-
-    Returns the connected-component label of every node and, for each mesh component with
-    a free motion, words naming the free motions ("translation in y", "rotation about z").
-    For each component, the rigid-body modes (centred on its constrained nodes and scaled
-    by its size, so that every column is O(1) and a free rotation is a pure rotation about
-    that centre) restricted to the constrained dofs must have full column rank. The rank
-    test uses the eigenvalues of the small Gram matrix RᵀR (n_modes × n_modes per
-    component, accumulated with bincount, so it is linear in the number of constrained
-    dofs): an eigenvalue below rtol × the largest (a singular value below √rtol × the
-    largest) is a free motion.
-    """
-    n_nodes, dim = points.shape
-    n_cells, n_vertices = cells.shape
-    graph = sp.coo_matrix(
-        (np.ones(n_cells * (n_vertices - 1)),
-         (np.repeat(cells[:, 0], n_vertices - 1), cells[:, 1:].ravel())),
-        shape=(n_nodes, n_nodes))
-    n_components, component = connected_components(graph, directed=False)
-    nodes = np.asarray(nodes, dtype=np.int64)
-    row_component = component[nodes]
-
-    def per_component_sum(labels: np.ndarray, values: np.ndarray) -> np.ndarray:
-        return np.stack([np.bincount(labels, weights=values[:, i], minlength=n_components)
-                         for i in range(values.shape[1])], axis=1)
-
-    counts = np.bincount(row_component, minlength=n_components).astype(float)
-    centre = per_component_sum(component, points) / np.bincount(component)[:, None]
-    has = counts > 0
-    if has.any():
-        centre[has] = per_component_sum(row_component, points[nodes])[has] / counts[has, None]
-    low = np.full((n_components, dim), np.inf)
-    high = np.full((n_components, dim), -np.inf)
-    np.minimum.at(low, component, points)
-    np.maximum.at(high, component, points)
-    size = np.maximum(np.linalg.norm(high - low, axis=1), np.finfo(float).tiny)
-
-    relative = (points[nodes] - centre[row_component]) / size[row_component, None]
-    rows = rigid_body_modes(relative)[np.arange(len(nodes)), components, :]  # (n_rows, n_modes)
-    n_modes = rows.shape[1]
-    gram = np.zeros((n_components, n_modes, n_modes))
-    for a in range(n_modes):
-        for b in range(a, n_modes):
-            gram[:, a, b] = gram[:, b, a] = np.bincount(
-                row_component, weights=rows[:, a] * rows[:, b], minlength=n_components)
-    eigenvalues, eigenvectors = np.linalg.eigh(gram)
-    largest = eigenvalues[:, -1:]
-    # With no constrained dof in a component its largest eigenvalue is 0: all modes free.
-    free = (eigenvalues <= rtol * np.maximum(largest, 0.0)) | (largest <= 0.0)
-    names = rigid_body_mode_names(dim)
-    motions = {int(c): describe_motions(eigenvectors[c][:, free[c]], names)
-               for c in np.flatnonzero(free.any(axis=1))}
-    return component, motions
 
 
 def _check_rigid_body_motion(problem: Problem, points: np.ndarray, cells: np.ndarray) -> None:
@@ -828,37 +654,6 @@ def _check_rigid_body_motion(problem: Problem, points: np.ndarray, cells: np.nda
         "constrain more components.", tuple(motions))
 
 
-def describe_motions(null_space: np.ndarray, names: list[str], tol: float = 1e-6) -> list[str]:
-    """Words for the motions spanned by ``null_space`` (n_modes, k orthonormal columns).
-
-    Modes lying entirely in the null space are named ("translation in y"); the rest of the
-    null space is described per basis vector: a translation along or rotation about a
-    direction, or a combination of modes with its coefficients.
-    """
-    projection = null_space @ null_space.T
-    pure = [j for j in range(len(names)) if projection[j, j] > 1.0 - tol]
-    words = [names[j] for j in pure]
-    if null_space.shape[1] == len(pure):
-        return words
-    rest = projection.copy()  # the part of the null space orthogonal to the pure modes
-    rest[pure, :] = 0.0
-    rest[:, pure] = 0.0
-    values, vectors = np.linalg.eigh(rest)
-    dim = sum(name.startswith("translation") for name in names)
-    for vector in vectors[:, values > 0.5].T:
-        translation, rotation = vector[:dim], vector[dim:]
-        if dim == 3 and np.linalg.norm(translation) < tol:
-            axis = rotation / np.abs(rotation).max()
-            words.append(f"rotation about the axis ({', '.join(f'{a:.2g}' for a in axis)})")
-        elif np.linalg.norm(rotation) < tol:
-            direction = translation / np.abs(translation).max()
-            words.append(f"translation along ({', '.join(f'{a:.2g}' for a in direction)})")
-        else:
-            vector = vector / np.abs(vector).max()
-            words.append("a combination " + " ".join(
-                f"{v:+.2g}·({names[j]})" for j, v in enumerate(vector) if abs(v) > 1e-3))
-    return words
-
 
 __all__ = [
     "ProblemError", "InvalidMeshShape", "NonFiniteCoordinates", "MissingNode",
@@ -866,7 +661,5 @@ __all__ = [
     "TangledMesh", "InvalidMaterial", "InvalidPlaneMode", "UnknownBoundary", "EmptyBoundary",
     "InvalidFacets", "NotBoundaryFacet", "InvalidCondition", "ConflictingDirichlet",
     "InvalidLoad", "InvalidProbe", "RigidBodyMotion", "validate", "usable_E_range",
-    "solve_scales", "signed_measures", "longest_edges", "cell_facets", "facet_keys",
-    "facet_sides", "boundary_facets", "rigid_body_modes", "rigid_body_mode_names",
-    "describe_motions", "free_rigid_body_motions",
+    "solve_scales",
 ]
