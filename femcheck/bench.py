@@ -40,9 +40,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from femcheck.cli import EXIT_FAIL, EXIT_PASS, UsageError
 from femcheck.report import PHASES, markdown_table
 from femcheck.scaling import fastest_to_target, scaling_exponent
+from femcheck.usage import EXIT_FAIL, EXIT_PASS, UsageError, parse_levels, parse_list, split_list
 
 DEFAULT_CASES = ("manufactured2d", "manufactured3d", "cantilever")
 DEFAULT_SOLVERS = ("direct", "iterative")
@@ -95,24 +95,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress output")
 
 
-def _split(text: str | None) -> list[str]:
-    return [] if text is None else [item.strip() for item in text.split(",") if item.strip()]
-
-
-def _numbers(text: str, option: str, kind: type) -> list:
-    try:
-        return [kind(item) for item in _split(text)]
-    except ValueError:
-        raise UsageError(f"{option} expects comma-separated {kind.__name__}s, got {text!r}") from None
-
-
 def selection_from_args(args: argparse.Namespace) -> tuple[BenchSelection, list[float]]:
     """What to measure and the target errors; a UsageError naming the bad option otherwise."""
     import cases
     from adapters import ADAPTERS
     from adapters.base import GENERIC_SOLVERS
 
-    case_names = _split(args.cases)
+    case_names = split_list(args.cases, "--cases")
     for name in case_names:
         if name not in cases.CASES:
             raise UsageError(f"unknown case {name!r}; valid: {', '.join(cases.CASES)}")
@@ -120,20 +109,17 @@ def selection_from_args(args: argparse.Namespace) -> tuple[BenchSelection, list[
             exact = [n for n, info in cases.CASES.items() if info.has_exact]
             raise UsageError(f"case {name!r} has no exact solution, so no error to benchmark; "
                              f"cases with one: {', '.join(exact)}")
-    if not case_names:
-        raise UsageError("--cases is empty")
-    adapter_names = _split(args.adapters) or list(ADAPTERS)
+    adapter_names = split_list(args.adapters, "--adapters") or list(ADAPTERS)
     unknown = [a for a in adapter_names if a not in ADAPTERS and ":" not in a]
     if unknown:
         raise UsageError(f"unknown adapter(s) {', '.join(unknown)}; valid: {', '.join(ADAPTERS)} or 'module:Class'")
-    solvers = _split(args.solvers)
+    solvers = split_list(args.solvers, "--solvers")
     known = set(GENERIC_SOLVERS) - {"auto"} | _specific_solvers(adapter_names)
     bad = [s for s in solvers if s not in known]
-    if bad or not solvers:
-        raise UsageError(f"unknown solver(s) {', '.join(bad) or '(none given)'}; valid: {', '.join(sorted(known))}")
-    levels = None if args.levels is None else tuple(_numbers(args.levels, "--levels", int))
-    if levels is not None and (not levels or min(levels) < 0):
-        raise UsageError(f"--levels must be non-negative integers, got {args.levels!r}")
+    if bad:
+        raise UsageError(f"unknown solver(s) {', '.join(bad)}; valid: {', '.join(sorted(known))}")
+    levels = parse_levels(args.levels)
+    levels = None if levels is None else tuple(levels)
     if args.repeats < 1:
         raise UsageError(f"--repeats must be at least 1, got {args.repeats}")
     if args.ranks < 1:
@@ -142,8 +128,8 @@ def selection_from_args(args: argparse.Namespace) -> tuple[BenchSelection, list[
         raise UsageError(f"--timeout must be a finite number of seconds > 0, got {args.timeout}")
     if args.fit_levels == 1 or args.fit_levels < 0:
         raise UsageError(f"--fit-levels must be 0 (all) or at least 2, got {args.fit_levels}")
-    targets = _numbers(args.targets, "--targets", float)
-    if not targets or not all(0 < t < math.inf for t in targets):
+    targets = parse_list(args.targets, "--targets", float, "numbers")
+    if not all(0 < t < math.inf for t in targets):
         raise UsageError(f"--targets must be positive errors, got {args.targets!r}")
     return BenchSelection(tuple(case_names), tuple(adapter_names), tuple(solvers), levels,
                           args.repeats, args.ranks, args.timeout), targets

@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-EXIT_PASS, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+from femcheck.usage import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, UsageError
 
 DESCRIPTION = """\
 femcheck cross-checks finite element frameworks (scikit-fem, FEniCSx) against a
@@ -35,10 +35,6 @@ EXTRA_COMMANDS = {
     "stress": ("femcheck.stress", "numerical-stability stress tests: time steps, locking, conditioning, scaling"),
     "dynamics": ("femcheck.dynamics_check", "dynamics cross-checks: M, K, C, trajectories and natural frequencies"),
 }
-
-
-class UsageError(Exception):
-    """A bad command line: reported in one line, exit status 2."""
 
 
 def _split(text: str | None) -> list[str] | None:

@@ -15,13 +15,12 @@ Every framework assembles its own K, M (consistent and lumped), C and f
   the oracle (to the eigenproblem's round-off sensitivity, ``rounding_sensitivity``) and
   against Euler–Bernoulli theory on the slender cantilever as the mesh is refined.
 
-``python -m femcheck.dynamics_check`` prints the tables.
+``femcheck dynamics`` prints the tables.
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -383,8 +382,8 @@ def run(args: argparse.Namespace) -> int:
 
     Exit status 1 when a trajectory or a frequency disagrees beyond its tolerance.
     """
-    from femcheck.cli import parse_levels
     from femcheck.report import markdown_table
+    from femcheck.usage import parse_levels
 
     levels = tuple(parse_levels(args.levels))  # a usage error before anything is computed
     frameworks = available_frameworks()
@@ -418,14 +417,3 @@ def run(args: argparse.Namespace) -> int:
     frequencies_.to_csv(folder / "frequencies.csv", index=False)
     print(f"\nreport: {folder / 'index.md'}")
     return 0 if not disagreements else 1
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m femcheck.dynamics_check``: the same as ``femcheck dynamics``."""
-    from femcheck.cli import main as femcheck_main
-
-    return femcheck_main(["dynamics", *(sys.argv[1:] if argv is None else argv)])
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -36,6 +36,16 @@ def _copy_plate(folder: Path, young: float | None = None) -> Path:
     (["dynamics", "--levels", "-1"], "--levels"),
     (["dynamics", "--levels", ""], "--levels"),
     (["dynamics", "--levels", "one"], "--levels"),
+    # every subcommand raises the one UsageError (femcheck.usage): an option given but naming
+    # nothing is refused, never read as "the default"
+    (["bench", "--adapters", ","], "--adapters"),
+    (["bench", "--cases", ""], "--cases"),
+    (["bench", "--solvers", ","], "--solvers"),
+    (["bench", "--targets", ","], "--targets"),
+    (["bench", "--levels", "0,-1"], "-1"),
+    (["stress", "--studies", ","], "--studies"),
+    (["stress", "--studies", ""], "--studies"),
+    (["stress", "--studies", "locking,nosuch"], "nosuch"),
 ])
 def test_usage_error_names_the_option(argv, culprit, tmp_path, capsys):
     report = tmp_path / "report"

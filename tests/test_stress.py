@@ -10,7 +10,7 @@ import pytest
 
 import cases
 from femcheck.cli import main
-from femcheck.stress import EXIT_PASS, EXIT_USAGE
+from femcheck.usage import EXIT_PASS, EXIT_USAGE
 from femcheck.stress.conditioning import (box_problem, conditioning_study, conditioning_slopes,
                                           extreme_eigenvalues)
 from femcheck.stress.dynamics import (bisect_critical_step, critical_step_study, is_stable,

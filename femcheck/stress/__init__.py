@@ -26,7 +26,6 @@ import argparse
 import base64
 import html
 import json
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,7 +34,8 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-EXIT_PASS, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+from femcheck.usage import EXIT_FAIL, EXIT_PASS, UsageError, split_list
+
 STATUSES = ("ok", "warn", "fail")
 
 
@@ -404,12 +404,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from femcheck.report import markdown_table
 
-    names = list(STUDIES) if not args.studies else [s.strip() for s in args.studies.split(",") if s.strip()]
+    names = split_list(args.studies, "--studies") or list(STUDIES)
     unknown = [name for name in names if name not in STUDIES]
-    if unknown or not names:
-        print(f"femcheck: error: unknown or no stud(y/ies) {', '.join(unknown) or args.studies!r}; "
-              f"valid: {', '.join(STUDIES)}", file=sys.stderr)
-        return EXIT_USAGE
+    if unknown:
+        raise UsageError(f"unknown stud(y/ies) {', '.join(unknown)}; valid: {', '.join(STUDIES)}")
     folder = args.report_dir or Path("reports") / f"stress-{time.strftime('%Y%m%d-%H%M%S')}"
     command = "femcheck stress " + " ".join(
         ([f"--studies {args.studies}"] if args.studies else []) + [f"--size {args.size}"])
