@@ -28,8 +28,6 @@ Exit status: 0 when every attempted run succeeded (a skipped adapter is not a fa
 from __future__ import annotations
 
 import argparse
-import base64
-import html
 import json
 import math
 import sys
@@ -40,14 +38,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from femcheck.report import PHASES, markdown_table
+from femcheck.measures import NORMS, PHASES
+from femcheck.rendering import Section, markdown_table, write_page
 from femcheck.scaling import fastest_to_target, scaling_exponent
 from femcheck.usage import EXIT_FAIL, EXIT_PASS, UsageError, parse_levels, parse_list, split_list
 
 DEFAULT_CASES = ("manufactured2d", "manufactured3d", "cantilever")
 DEFAULT_SOLVERS = ("direct", "iterative")
 DEFAULT_TARGETS = (1e-2, 1e-3)
-NORMS = ("l2", "h1", "energy")
 #: cost measures: the column of the results table each one reads
 COSTS = {"wall": "time_wall", "compute": "time_compute"}
 #: the columns a scaling exponent is fitted for
@@ -540,12 +538,10 @@ def write_bench_report(folder: Path, raw: pd.DataFrame, tables: dict[str, pd.Dat
     results = tables["results"]
     ok = results[results["status"] == "ok"] if not results.empty else results
     plots = write_bench_plots(ok, targets, norm, folder)
-    sections = report_sections(tables, plots, environment)
-    (folder / "index.md").write_text(render_markdown(sections))
-    (folder / "index.html").write_text(render_html(sections))
-    return folder / "index.md"
+    return write_page(folder, TITLE, report_sections(tables, plots, environment))
 
 
+TITLE = "femcheck bench: work-precision"
 EXPLANATION = (
     "wall: the run's process from start to end as seen from the harness (interpreter start-up, "
     "imports, rebuilding the Problem, writing the result included: one solve from scratch). compute: "
@@ -565,54 +561,23 @@ SCALING_NOTE = (
 )
 
 
-def report_sections(tables: dict[str, pd.DataFrame], plots: list[Path], environment: dict) -> list:
-    """(title, body) pairs, body a paragraph, a DataFrame or a list of plot paths."""
+def report_sections(tables: dict[str, pd.DataFrame], plots: list[Path], environment: dict
+                    ) -> list[Section]:
+    """The page: the command, how to read it, the tables, what did not run, plots, environment."""
     results = tables["results"]
     not_ok = results[results["status"] != "ok"] if not results.empty else results
-    sections = [("Command", f"{environment['command']} ({environment['duration']})"), ("Reading it", EXPLANATION)]
+    sections = [Section("Command", [f"{environment['command']} ({environment['duration']})"]),
+                Section("Reading it", [EXPLANATION])]
     for title, table in printed_tables(tables):
-        sections.append((title, table))
+        sections.append(Section(title, [table]))
         if title.startswith("Scaling"):
-            sections.append(("", SCALING_NOTE))
+            sections.append(Section("", [SCALING_NOTE]))
     if not not_ok.empty:
-        sections.append(("Not run or failed", not_ok[["case", "level", "adapter", "solver", "status", "reason"]]))
-    sections += [("Plots", plots), ("Environment", "; ".join(f"{k}: {v}" for k, v in environment.items())),
-                 ("Files", "results.csv (medians and errors), runs.csv (every run), time_per_dof.csv, "
-                           "scaling.csv, fastest.csv, bench.json, environment.json, *.png")]
+        sections.append(Section("Not run or failed",
+                                [not_ok[["case", "level", "adapter", "solver", "status", "reason"]]]))
+    sections += [Section("Plots", [plots]),
+                 Section("Environment", ["; ".join(f"{k}: {v}" for k, v in environment.items())]),
+                 Section("Files", ["results.csv (medians and errors), runs.csv (every run), "
+                                   "time_per_dof.csv, scaling.csv, fastest.csv, bench.json, "
+                                   "environment.json, *.png"])]
     return sections
-
-
-def render_markdown(sections: list) -> str:
-    lines = ["# femcheck bench: work-precision", ""]
-    for title, body in sections:
-        if title:
-            lines += [f"## {title}", ""]
-        if isinstance(body, pd.DataFrame):
-            lines.append(markdown_table(body))
-        elif isinstance(body, list):
-            lines += [f"![{path.stem}]({path.name})" for path in body] + [""]
-        else:
-            lines += [str(body), ""]
-    return "\n".join(lines)
-
-
-def render_html(sections: list) -> str:
-    """The sections as one self-contained page (plots embedded as base64 PNG)."""
-    parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>femcheck bench</title>",
-             "<style>body{font-family:sans-serif;margin:2em;max-width:1500px}table{border-collapse:collapse;"
-             "font-size:12px;margin-bottom:1em}td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}"
-             "th{background:#f3f3f3}img{max-width:100%}</style></head><body>",
-             "<h1>femcheck bench: work-precision</h1>"]
-    for title, body in sections:
-        if title:
-            parts.append(f"<h2>{html.escape(title)}</h2>")
-        if isinstance(body, pd.DataFrame):
-            parts.append(body.to_html(index=False, na_rep="", float_format=lambda v: f"{v:.3g}")
-                         if not body.empty else "<p><i>(none)</i></p>")
-        elif isinstance(body, list):
-            parts += [f"<img alt='{path.stem}' src='data:image/png;base64,"
-                      f"{base64.b64encode(path.read_bytes()).decode()}'/>" for path in body]
-        else:
-            parts.append(f"<p>{html.escape(str(body))}</p>")
-    parts.append("</body></html>")
-    return "\n".join(parts)

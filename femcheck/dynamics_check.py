@@ -377,13 +377,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="report folder (default: reports/dynamics-<timestamp>)")
 
 
+TITLE = "Dynamics cross-checks"
+
+
 def run(args: argparse.Namespace) -> int:
     """Print the matrix, trajectory and frequency tables and write them as a report.
 
     Exit status 1 when a trajectory or a frequency disagrees beyond its tolerance.
     """
-    from femcheck.report import markdown_table
-    from femcheck.usage import parse_levels
+    from femcheck.rendering import Section, Verdict, render_markdown, write_page
+    from femcheck.usage import EXIT_FAIL, EXIT_PASS, parse_levels
 
     levels = tuple(parse_levels(args.levels))  # a usage error before anything is computed
     frameworks = available_frameworks()
@@ -396,24 +399,21 @@ def run(args: argparse.Namespace) -> int:
     disagreements = int((~trajectories["agrees"]).sum() + (~frequencies_["agrees"]).sum())
     verdict = ("PASS: every framework agrees with the oracle" if not disagreements
                else f"FAIL: {disagreements} comparisons beyond their tolerance")
+    matrix_table = matrices.pivot_table(index=["case", "framework"], columns="matrix",
+                                        values="difference", sort=False).reset_index()
     sections = [
-        "# Dynamics cross-checks", "", f"**{verdict}**", "",
-        *([f"Not available here (left out): {', '.join(missing)}", ""] if missing else []),
-        "## Matrices against the oracle's (max-norm relative difference)", "",
-        markdown_table(matrices.pivot_table(index=["case", "framework"], columns="matrix",
-                                            values="difference", sort=False).reset_index()),
-        "## Trajectories (implicit Euler, consistent mass; max over time)", "",
-        markdown_table(trajectories.drop(columns=["probe_max", "energy_max"])),
-        "## Natural frequencies of the slender cantilever (consistent mass)", "",
-        markdown_table(frequencies_),
+        Section("", [Verdict(verdict, failed=bool(disagreements))]
+                + ([f"Not available here (left out): {', '.join(missing)}"] if missing else [])),
+        Section("Matrices against the oracle's (max-norm relative difference)", [matrix_table]),
+        Section("Trajectories (implicit Euler, consistent mass; max over time)",
+                [trajectories.drop(columns=["probe_max", "energy_max"])]),
+        Section("Natural frequencies of the slender cantilever (consistent mass)", [frequencies_]),
     ]
-    text = "\n".join(sections)
-    print(text)
+    print(render_markdown(TITLE, sections))
     folder = args.report_dir or Path("reports") / time.strftime("dynamics-%Y%m%d-%H%M%S")
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "index.md").write_text(text)
+    write_page(folder, TITLE, sections)
     matrices.to_csv(folder / "matrices.csv", index=False)
     trajectories.to_csv(folder / "trajectories.csv", index=False)
     frequencies_.to_csv(folder / "frequencies.csv", index=False)
-    print(f"\nreport: {folder / 'index.md'}")
-    return 0 if not disagreements else 1
+    print(f"\nreport: {folder / 'index.html'}")
+    return EXIT_FAIL if disagreements else EXIT_PASS

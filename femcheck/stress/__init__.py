@@ -23,8 +23,6 @@ holds index.md, a self-contained index.html, one CSV per table, results.json and
 from __future__ import annotations
 
 import argparse
-import base64
-import html
 import json
 import time
 from dataclasses import dataclass, field
@@ -34,6 +32,8 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
+from femcheck.rendering import (Command, Emphasis, Findings, Section, Verdict, jsonable,
+                                markdown_table, write_page)
 from femcheck.usage import EXIT_FAIL, EXIT_PASS, UsageError, split_list
 
 STATUSES = ("ok", "warn", "fail")
@@ -330,52 +330,30 @@ def display(table: pd.DataFrame) -> pd.DataFrame:
     return shown
 
 
-def render_markdown(results: list[StudyResult], command: str) -> str:
-    from femcheck.report import markdown_table
+TITLE = "femcheck stress report"
 
+
+def verdict(results: list[StudyResult]) -> Verdict:
+    """PASS unless a finding failed, with the counts of each status."""
     counts = {s: sum(status == s for r in results for status, _ in r.findings) for s in STATUSES}
-    verdict = "FAIL" if counts["fail"] else "PASS"
-    lines = ["# femcheck stress report", "",
-             f"**{verdict}: {counts['ok']} ok, {counts['warn']} warnings, {counts['fail']} failures**", "",
-             f"Command: `{command}`", ""]
-    for result in results:
-        lines += [f"## {result.title}", "", f"_{result.name}, {result.seconds:.1f} s_", ""]
-        lines += [f"- **{status.upper()}** {text}" for status, text in result.findings] + [""]
-        for name, table in result.tables.items():
-            lines += [f"### {name}", "", markdown_table(display(table))]
-        lines += [f"![{p.stem}]({p.name})" for p in result.plots] + [""]
-    return "\n".join(lines)
+    return Verdict(f"{'FAIL' if counts['fail'] else 'PASS'}: {counts['ok']} ok, {counts['warn']} "
+                   f"warnings, {counts['fail']} failures", failed=bool(counts["fail"]))
 
 
-def render_html(results: list[StudyResult], command: str) -> str:
-    counts = {s: sum(status == s for r in results for status, _ in r.findings) for s in STATUSES}
-    colour = "#cf222e" if counts["fail"] else "#1a7f37"
-    parts = ["<!DOCTYPE html><html><head><meta charset='utf-8'><title>femcheck stress report</title>",
-             "<style>body{font-family:sans-serif;margin:2em;max-width:1400px}table{border-collapse:collapse;"
-             "font-size:12px;margin-bottom:1em}td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}"
-             "th{background:#f3f3f3}.fail{color:#cf222e}.warn{color:#9a6700}.ok{color:#1a7f37}</style></head><body>",
-             f"<h1>femcheck stress report</h1><p style='font-size:1.3em;color:{colour}'><b>"
-             f"{'FAIL' if counts['fail'] else 'PASS'}: {counts['ok']} ok, {counts['warn']} warnings, "
-             f"{counts['fail']} failures</b></p><p>Command: <code>{html.escape(command)}</code></p>"]
+def report_sections(results: list[StudyResult], command: str) -> list[Section]:
+    """The page: the verdict and command, then per study its findings, tables and plots."""
+    sections = [Section("", [verdict(results), Command(command)])]
     for result in results:
-        parts.append(f"<h2>{html.escape(result.title)}</h2><p><i>{result.name}, {result.seconds:.1f} s</i></p><ul>")
-        parts += [f"<li class='{status}'><b>{status.upper()}</b> {html.escape(text)}</li>"
-                  for status, text in result.findings]
-        parts.append("</ul>")
-        for name, table in result.tables.items():
-            parts += [f"<h3>{html.escape(name)}</h3>",
-                      table.to_html(index=False, float_format=lambda v: f"{v:.4g}", na_rep="")]
-        for path in result.plots:
-            data = base64.b64encode(path.read_bytes()).decode()
-            parts.append(f"<img alt='{path.stem}' src='data:image/png;base64,{data}'/>")
-    parts.append("</body></html>")
-    return "\n".join(parts)
+        sections.append(Section(result.title, [Emphasis(f"{result.name}, {result.seconds:.1f} s"),
+                                               Findings(result.findings)]))
+        sections += [Section(name, [display(table)], level=3)
+                     for name, table in result.tables.items()]
+        sections.append(Section("", [result.plots]))
+    return sections
 
 
 def write_report(results: list[StudyResult], folder: Path, command: str) -> Path:
     """index.md, index.html, one CSV per table and results.json; returns index.md's path."""
-    from femcheck.report import _jsonable
-
     folder.mkdir(parents=True, exist_ok=True)
     record = {}
     for result in results:
@@ -384,10 +362,8 @@ def write_report(results: list[StudyResult], folder: Path, command: str) -> Path
         record[result.name] = {"title": result.title, "seconds": result.seconds,
                                "findings": [{"status": s, "text": t} for s, t in result.findings],
                                "tables": {n: t.to_dict(orient="records") for n, t in result.tables.items()}}
-    (folder / "results.json").write_text(json.dumps(_jsonable(record), indent=1))
-    (folder / "index.md").write_text(render_markdown(results, command))
-    (folder / "index.html").write_text(render_html(results, command))
-    return folder / "index.md"
+    (folder / "results.json").write_text(json.dumps(jsonable(record), indent=1))
+    return write_page(folder, TITLE, report_sections(results, command), digits=4)
 
 
 # ------------------------------------------------------------------ command line
@@ -402,8 +378,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from femcheck.report import markdown_table
-
+    """``femcheck stress``: run the studies, print their findings, write the report."""
     names = split_list(args.studies, "--studies") or list(STUDIES)
     unknown = [name for name in names if name not in STUDIES]
     if unknown:
