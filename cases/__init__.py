@@ -18,7 +18,7 @@ Registered cases (``list_cases()``; ``CASES[name]`` holds each one's parameters)
 from cases.registry import (CASES, CaseError, CaseInfo, UnknownCase, UnknownParameter, build,
                             get, list_cases)
 from cases import cantilever, manufactured, mesh_file, patch, square, tetrahedron  # noqa: F401  (registers the cases)
-from cases import dynamics  # noqa: F401  (registers the dynamic scenes, not in the default suite)
+from cases import dynamic_scenes  # noqa: F401  (registers the dynamic scenes, not in the default suite)
 from cases.mesh_file import load_case
 
 __all__ = ["CASES", "CaseError", "CaseInfo", "UnknownCase", "UnknownParameter", "build", "get",

@@ -31,9 +31,9 @@ Exit status: 0 every check passed, 1 a check failed, 2 usage error.
 
 # Further commands, each a module with add_arguments(parser) and run(args) -> exit status.
 EXTRA_COMMANDS = {
-    "bench": ("femcheck.bench", "work-precision benchmark: error against run time per adapter and solver"),
+    "bench": ("femcheck.work_precision", "work-precision benchmark: error against run time per adapter and solver"),
     "stress": ("femcheck.stress", "numerical-stability stress tests: time steps, locking, conditioning, scaling"),
-    "dynamics": ("femcheck.dynamics_check", "dynamics cross-checks: M, K, C, trajectories and natural frequencies"),
+    "dynamics": ("femcheck.dynamics_crosscheck", "dynamics cross-checks: M, K, C, trajectories and natural frequencies"),
 }
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from femcheck.problem import Problem
 from femcheck.solution import Solution
@@ -95,6 +96,15 @@ def relative_difference(a: float, b: float, name: str = "value") -> float:
     return difference / abs(b) if b != 0.0 else difference
 
 
+def max_norm_relative_difference(a, b) -> float:
+    """max |a − b| / max |b| of two arrays or sparse matrices, b the reference; the absolute
+    max |a − b| when b is zero. ``relative_difference`` in the max norm, for whole fields."""
+    difference = abs(a - b)
+    top = abs(b).max()
+    largest = difference.max() if not sp.issparse(difference) or difference.nnz else 0.0
+    return float(largest / top) if top > 0 else float(largest)
+
+
 def usable_displacement(problem: Problem, solution: Solution, role: str) -> np.ndarray:
     """The displacement of an ok Solution of ``problem``, or a ValueError saying why not."""
     if not solution.ok or solution.displacement is None:
@@ -151,4 +161,5 @@ def compare_solutions(problem: Problem, candidate: Solution, reference: Solution
     return result
 
 
-__all__ = ["FieldDifference", "compare_fields", "compare_solutions", "relative_difference"]
+__all__ = ["FieldDifference", "compare_fields", "compare_solutions", "max_norm_relative_difference",
+           "relative_difference"]

@@ -35,7 +35,7 @@ def oracle_tolerance(row: dict, problem=None) -> tuple[float, str]:
     tol = tolerance("displacement")
     observed = max(row.get("max_diff_vs_oracle") or 0.0, row.get("energy_diff_vs_oracle") or 0.0)
     if problem is not None and observed > tol.atol:
-        from femcheck.conditioning import roundoff_tolerance
+        from femcheck.roundoff import roundoff_tolerance
 
         return roundoff_tolerance(problem)
     return tol.atol, tol.reason

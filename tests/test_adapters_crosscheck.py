@@ -14,7 +14,7 @@ import pytest
 import scipy.sparse.linalg as spla
 
 from adapters import get_adapter
-from femcheck.conditioning import roundoff_tolerance
+from femcheck.roundoff import roundoff_tolerance
 from femcheck.problem import Problem
 from femcheck.solution import Solution
 

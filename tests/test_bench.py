@@ -15,10 +15,10 @@ import pandas as pd
 import pytest
 
 import cases
-from femcheck.bench import fastest_table, scaling_table
 from adapters.reference_adapter import ReferenceAdapter
 from femcheck.cli import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, main
-from femcheck.scaling import cost_to_reach, fastest_to_target, scaling_exponent
+from femcheck.work_precision.tables import fastest_table, scaling_table
+from femcheck.work_precision.cost_fits import cost_to_reach, fastest_to_target, scaling_exponent
 from reference import solve
 from reference.errors import error_norms
 

@@ -19,7 +19,7 @@ from scipy.integrate import solve_ivp
 
 import cases
 import reference
-from cases.dynamics import damping_of, load_schedule_of
+from cases.dynamic_scenes import damping_of, load_schedule_of
 from reference.constraints import constrained_dofs
 from reference.dynamics import (damping_matrix, dynamic_system, explicit_euler_critical_step,
                                 first_order_rhs, simulate)

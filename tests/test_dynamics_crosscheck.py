@@ -1,6 +1,6 @@
-"""Dynamics cross-checks between frameworks (femcheck.dynamics_check, adapters.matrices).
+"""Dynamics cross-checks between frameworks (femcheck.dynamics_crosscheck, adapters.matrices).
 
-Measured (python -m femcheck.dynamics_check): every framework's K, M, lumped M, C and f
+Measured (femcheck dynamics): every framework's K, M, lumped M, C and f
 equal the oracle's to ≤ 2e-15 relative; the trajectories under the oracle's implicit Euler
 agree to ≤ 2e-12 (report5_block, cantilever3d) and 3.5e-10 (the slender beam, whose
 bending is sensitive to K's rounding); the lowest three ω agree to ≤ 2e-8 (mode 1, level
@@ -17,8 +17,13 @@ import pytest
 
 import cases
 from adapters.matrices import MATRIX_ASSEMBLERS, assemble_matrices
-from cases.dynamics import CANTILEVER_BETA_L
-from femcheck import dynamics_check as dc
+from cases.dynamic_scenes import CANTILEVER_BETA_L
+from femcheck.compare import max_norm_relative_difference
+from femcheck.dynamics_crosscheck.frequencies import frequency_table, matrix_frequencies
+from femcheck.dynamics_crosscheck.integration import simulate_matrices
+from femcheck.dynamics_crosscheck.matrix_comparison import matrix_comparison
+from femcheck.dynamics_crosscheck.scenes import SCENES, Scene
+from femcheck.dynamics_crosscheck.trajectories import compare_trajectories, trajectory_comparison
 from femcheck.problem import Material, Mesh, Problem
 
 from adapter_problems import box, permuted, plate
@@ -30,8 +35,8 @@ VISCOUS = (20.0, 0.35)  # slide 42's Kelvin–Voigt constants (c, ν_vis)
 
 
 @functools.lru_cache(maxsize=None)
-def scene(name: str) -> dc.Scene:
-    return dc.SCENES[name]()
+def scene(name: str) -> Scene:
+    return SCENES[name]()
 
 
 @functools.lru_cache(maxsize=None)
@@ -49,7 +54,7 @@ def oracle_trajectory(scene_name: str):
 def matrix_problems() -> dict[str, Problem]:
     """The scenes' Problems plus hand-built ones with every load type, a prescribed
     non-zero Dirichlet value, a per-component roller, and a renumbered mesh."""
-    problems = {name: scene(name).problem for name in dc.SCENES}
+    problems = {name: scene(name).problem for name in SCENES}
     problems["plate-prescribed"] = plate(8, 4, plane="strain", prescribed_shift=0.01)
     problems["plate-permuted"] = permuted(plate(6, 3, plane="stress"), seed=3)[0]
     problems["box-prescribed"] = box(3, prescribed_shift=0.02)
@@ -62,7 +67,7 @@ def matrix_problems() -> dict[str, Problem]:
 @pytest.mark.parametrize("key", sorted(matrix_problems()))
 def test_matrices_equal_the_oracle(framework, key):
     problem = matrix_problems()[key]
-    table = dc.matrix_comparison(problem, VISCOUS, (framework,))
+    table = matrix_comparison(problem, VISCOUS, (framework,))
     assert set(table["matrix"]) == {"K", "M", "M_lumped", "C", "f"}
     worst = table.set_index("matrix")["difference"]
     assert (worst <= MATRIX_TOLERANCE).all(), worst.to_dict()
@@ -87,13 +92,13 @@ def test_a_wrong_mass_matrix_is_seen_in_the_matrix_comparison():
     good = matrices_of("skfem", "report5_block")
     oracle = matrices_of("reference", "report5_block")
     # lumped in place of consistent: entries differ by O(1) of the diagonal
-    assert dc.relative_difference(good.M_lumped, oracle.M) > 0.1
-    assert dc.relative_difference(1.001 * good.M, oracle.M) > 1e3 * MATRIX_TOLERANCE
+    assert max_norm_relative_difference(good.M_lumped, oracle.M) > 0.1
+    assert max_norm_relative_difference(1.001 * good.M, oracle.M) > 1e3 * MATRIX_TOLERANCE
 
 
 # --- one integrator on every framework's matrices ----------------------------------------------
 
-@pytest.mark.parametrize("name", sorted(dc.SCENES))
+@pytest.mark.parametrize("name", sorted(SCENES))
 def test_the_matrix_stepper_is_the_oracles_implicit_euler(name):
     s = scene(name)
     mine, theirs = oracle_trajectory(name), s.simulate_reference()
@@ -114,7 +119,7 @@ def test_the_matrix_stepper_is_the_oracles_explicit_euler():
     s = scene("report5_block")
     matrices = matrices_of("reference", "report5_block")
     kwargs = dict(t_end=0.02, dt=1e-3, method="explicit_euler", load_schedule=s.load_schedule)
-    mine = dc.simulate_matrices(matrices, **kwargs, probes={s.probe: s.probe_dof})
+    mine = simulate_matrices(matrices, **kwargs, probes={s.probe: s.probe_dof})
     theirs = simulate(s.problem, **kwargs, damping=s.damping)
     # same Baumgarte saddle solve per step: round-off only
     np.testing.assert_allclose(mine.probes[s.probe], theirs.probes[s.probe], rtol=1e-12,
@@ -124,10 +129,10 @@ def test_the_matrix_stepper_is_the_oracles_explicit_euler():
 
 
 @pytest.mark.parametrize("framework", FRAMEWORKS)
-@pytest.mark.parametrize("name", sorted(dc.SCENES))
+@pytest.mark.parametrize("name", sorted(SCENES))
 def test_trajectories_agree_between_frameworks(framework, name):
     s = scene(name)
-    differences = dc.compare_trajectories(s.simulate(matrices_of(framework, name)),
+    differences = compare_trajectories(s.simulate(matrices_of(framework, name)),
                                           oracle_trajectory(name), s.probe)
     tolerance = s.tolerance()  # max(1e-10, (2 + ω₁t)·s₁): see Scene.tolerance
     for key in ("probe_difference", "energy_difference", "dissipation_difference"):
@@ -139,8 +144,8 @@ def test_trajectories_agree_between_frameworks(framework, name):
 
 
 def test_trajectory_comparison_table_covers_every_scene():
-    table = dc.trajectory_comparison(frameworks=("reference", "skfem"))
-    assert len(table) == 2 * len(dc.SCENES)
+    table = trajectory_comparison(frameworks=("reference", "skfem"))
+    assert len(table) == 2 * len(SCENES)
     assert table["agrees"].all(), table
     reference_rows = table[table["framework"] == "reference"]
     assert (reference_rows["against"] == "simulate").all()
@@ -150,7 +155,7 @@ def test_a_wrong_density_is_seen_in_the_trajectory():
     name = "cantilever3d"
     good = matrices_of("skfem", name)
     wrong = replace(good, M=1.01 * good.M)  # a framework reading ρ 1 % too high
-    differences = dc.compare_trajectories(scene(name).simulate(wrong), oracle_trajectory(name),
+    differences = compare_trajectories(scene(name).simulate(wrong), oracle_trajectory(name),
                                           scene(name).probe)
     # the period grows by 0.5 %: after about one period the tip is off by a few percent
     assert differences["probe_difference"] > 1e3 * scene(name).tolerance()
@@ -160,7 +165,7 @@ def test_a_wrong_density_is_seen_in_the_trajectory():
 
 @functools.lru_cache(maxsize=None)
 def frequency_rows(frameworks: tuple[str, ...], levels=(0, 1, 2), mass="consistent"):
-    return dc.frequency_table(levels, ("reference", *frameworks), mass=mass)
+    return frequency_table(levels, ("reference", *frameworks), mass=mass)
 
 
 @pytest.mark.parametrize("framework", FRAMEWORKS)
@@ -212,13 +217,13 @@ def wrong_mass_solver(how: str):
         m = assemble_matrices("skfem", problem)
         wrong = (replace(m, M=1.01 * m.M) if how == "density"
                  else replace(m, M=m.M_lumped))  # lumped where consistent is asked for
-        return dc.matrix_frequencies(wrong, n_modes, mass)
+        return matrix_frequencies(wrong, n_modes, mass)
     return solve
 
 
 @pytest.mark.parametrize("how", ["density", "lumped-for-consistent"])
 def test_a_wrong_mass_is_detected_by_the_frequency_comparison(how):
-    table = dc.frequency_table((0, 2), ("reference",), solvers={"wrong": wrong_mass_solver(how)})
+    table = frequency_table((0, 2), ("reference",), solvers={"wrong": wrong_mass_solver(how)})
     rows = table[table["framework"] == "wrong"]
     # ρ 1 % high lowers every ω by 0.50 %; lumping lowers them by 0.048–0.74 % at level 0 and
     # 0.003–0.048 % at level 2 (a smaller change on finer meshes): measured ≥ 2.4e3 times
@@ -245,20 +250,22 @@ def test_bad_input_is_named():
         assemble_matrices("skfem", rod)
     matrices = matrices_of("skfem", "report5_block")
     with pytest.raises(ValueError, match="whole number"):
-        dc.simulate_matrices(matrices, t_end=1.0, dt=0.3)
+        simulate_matrices(matrices, t_end=1.0, dt=0.3)
     with pytest.raises(ValueError, match="dt = 0.0 must be"):
-        dc.simulate_matrices(matrices, t_end=1.0, dt=0.0)
+        simulate_matrices(matrices, t_end=1.0, dt=0.0)
     with pytest.raises(ValueError, match="method must be"):
-        dc.simulate_matrices(matrices, t_end=1.0, dt=0.5, method="rk4")
+        simulate_matrices(matrices, t_end=1.0, dt=0.5, method="rk4")
     with pytest.raises(ValueError, match=f"u0 must hold {matrices.n_dofs}"):
-        dc.simulate_matrices(matrices, t_end=1.0, dt=0.5, u0=np.zeros(3))
+        simulate_matrices(matrices, t_end=1.0, dt=0.5, u0=np.zeros(3))
     with pytest.raises(ValueError, match="mass must be"):
         matrices.mass("diagonal")
     assert set(MATRIX_ASSEMBLERS) == {"reference", "skfem", "fenicsx"}
 
 
-def test_the_module_entry_prints_the_three_tables(capsys):
-    assert dc.main(["--levels", "0"]) == 0
+def test_the_command_prints_the_three_tables(capsys, tmp_path):
+    from femcheck.cli import main
+
+    assert main(["dynamics", "--levels", "0", "--report-dir", str(tmp_path)]) == 0
     out = capsys.readouterr().out
     for heading in ("## Matrices", "## Trajectories", "## Natural frequencies"):
         assert heading in out
@@ -270,6 +277,6 @@ def test_femcheck_dynamics_writes_its_report_and_passes(tmp_path):
     from femcheck.cli import main
 
     assert main(["dynamics", "--levels", "0", "--report-dir", str(tmp_path)]) == 0
-    for name in ("index.md", "matrices.csv", "trajectories.csv", "frequencies.csv"):
+    for name in ("index.md", "index.html", "matrices.csv", "trajectories.csv", "frequencies.csv"):
         assert (tmp_path / name).is_file()
     assert "PASS" in (tmp_path / "index.md").read_text()

@@ -27,7 +27,7 @@ import scipy.sparse.linalg as spla
 
 import cases
 import reference
-from cases.dynamics import CANTILEVER_BETA_L, euler_bernoulli_frequencies
+from cases.dynamic_scenes import CANTILEVER_BETA_L, euler_bernoulli_frequencies
 from reference.dynamics import dynamic_system
 from reference.modes import natural_frequencies
 

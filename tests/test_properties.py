@@ -118,7 +118,7 @@ def test_skfem_agrees_with_the_oracle(problem):
     import reference
     from adapters.skfem_adapter import SkfemAdapter
     from femcheck.compare import compare_fields, relative_difference
-    from femcheck.conditioning import roundoff_tolerance
+    from femcheck.roundoff import roundoff_tolerance
 
     oracle = reference.solve(problem)
     candidate = SkfemAdapter().solve(problem, {"solver": "direct"})

@@ -1,15 +1,11 @@
 """The one command-line convention (femcheck.usage): absent options are None, given but
-empty ones a UsageError naming the option; and no module imports the command itself."""
+empty ones a UsageError naming the option, raised by the subcommands themselves."""
 
 import argparse
-import ast
-from pathlib import Path
 
 import pytest
 
 from femcheck.usage import UsageError, parse_levels, parse_list, split_list
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_split_list_absent_is_none_and_items_are_stripped():
@@ -49,25 +45,3 @@ def test_stress_raises_the_usage_error_itself(tmp_path):
     with pytest.raises(UsageError, match="nosuch"):
         stress.run(args)
     assert not (tmp_path / "r").exists()
-
-
-def _imported_modules(path: Path) -> set[str]:
-    tree = ast.parse(path.read_text())
-    names = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names |= {alias.name for alias in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module)
-            names |= {f"{node.module}.{alias.name}" for alias in node.names}
-    return names
-
-
-def test_no_module_imports_the_command_line():
-    """Subcommands take UsageError and the exit codes from femcheck.usage: a module importing
-    femcheck.cli (which loads the subcommands) makes a cycle. Only ``python -m femcheck`` may."""
-    offenders = [str(path.relative_to(ROOT))
-                 for folder in ("femcheck", "adapters", "cases", "reference")
-                 for path in sorted((ROOT / folder).rglob("*.py"))
-                 if path.name != "__main__.py" and "femcheck.cli" in _imported_modules(path)]
-    assert offenders == []

@@ -5,7 +5,7 @@ The problem is a rectangle fixed on its whole boundary under a uniform body forc
 strain (``box_problem``), in the series of ``conditioning_study``. For each mesh:
 
 - κ₂(K_ff) = λ_max/λ_min from scipy's eigsh (λ_max by Lanczos, λ_min in shift-invert about
-  0), and femcheck.conditioning's κ₁ estimate (Higham's 1-norm estimator);
+  0), and femcheck.roundoff's κ₁ estimate (Higham's 1-norm estimator);
 - the CG + pyamg smoothed-aggregation iterations to a relative residual 1e-10
   (reference.solve(..., dirichlet="elimination", solver="cg+pyamg-sa")).
 
@@ -48,7 +48,7 @@ def box_problem(nx: int, ny: int | None = None, *, width: float = 1.0, nu: float
 
 def extreme_eigenvalues(problem: Problem) -> tuple[float, float]:
     """(λ_min, λ_max) of the oracle's K_ff."""
-    from femcheck.conditioning import free_stiffness
+    from femcheck.roundoff import free_stiffness
 
     K = free_stiffness(problem)
     if K.shape[0] <= DENSE_FREE_DOFS:
@@ -62,7 +62,7 @@ def extreme_eigenvalues(problem: Problem) -> tuple[float, float]:
 def conditioning_row(problem: Problem) -> dict:
     """κ₂ (eigsh), κ₁ (estimate) and CG+AMG iterations of one problem."""
     import reference
-    from femcheck.conditioning import condition_estimate
+    from femcheck.roundoff import condition_estimate
 
     smallest, largest = extreme_eigenvalues(problem)
     solution = reference.solve(problem, dirichlet="elimination", solver="cg+pyamg-sa")

@@ -3,7 +3,7 @@
 import numpy as np
 
 import cases
-from femcheck.conditioning import ROUND_OFF, condition_estimate, free_stiffness, roundoff_tolerance
+from femcheck.roundoff import ROUND_OFF, condition_estimate, free_stiffness, roundoff_tolerance
 
 
 def test_condition_estimate_matches_the_dense_one_norm_condition_number():

@@ -8,7 +8,7 @@
   two levels that bracket the target;
 - ``fastest_to_target``: for each target error, the cheapest of several series.
 
-Pure functions of numbers: the benchmark (``femcheck/bench.py``) supplies the measurements.
+Pure functions of numbers: the benchmark (``femcheck.work_precision.measurement``) supplies the measurements.
 """
 
 from __future__ import annotations

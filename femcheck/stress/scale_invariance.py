@@ -17,7 +17,7 @@ and also asks whether the pieces of femcheck that hold tolerances still work at 
 
 Powers of ten are not exact in binary, so scaling itself perturbs K and f at ~1e-16
 relative; the differences allowed are those of two direct solves, max(1e-10, ε·κ₁(K_ff))
-(femcheck.conditioning.roundoff_tolerance), and for CG the iterative tolerance.
+(femcheck.roundoff.roundoff_tolerance), and for CG the iterative tolerance.
 """
 
 from __future__ import annotations
@@ -141,7 +141,7 @@ def scale_invariance_study(cases_and_levels=(("cantilever", 1, {"L": 4.0, "D": 1
     solve and whether they are within tolerance, plus the validation/baseline probes."""
     import cases
     from femcheck.checks import tolerance
-    from femcheck.conditioning import roundoff_tolerance
+    from femcheck.roundoff import roundoff_tolerance
     from femcheck.runner import equilibrium_residual
     from reference import error_norms
 

@@ -131,7 +131,7 @@ def critical_step_study(levels=(0, 1), masses=("consistent", "lumped"), n_steps:
                         bracket: float = 1.002) -> pd.DataFrame:
     """One row per level × mass: ω_max, both predicted steps, the measured one, implicit Euler."""
     import cases
-    from cases.dynamics import damping_of
+    from cases.dynamic_scenes import damping_of
     from reference.dynamics import explicit_euler_critical_step
     from reference.modes import DENSE_LIMIT, damped_eigenvalues
 

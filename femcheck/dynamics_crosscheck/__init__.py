@@ -1,0 +1,82 @@
+"""``femcheck dynamics``: every framework's dynamics against the oracle's.
+
+Every framework assembles its own K, M (consistent and lumped), C and f; then
+
+- ``matrix_comparison``: each framework's matrices against the oracle's, max-norm relative
+  (identical discretisation, exact integration: round-off only);
+- ``integration``: the oracle's Euler loop (``reference.dynamics.simulate_system``) on any
+  framework's matrices, so one integrator runs on all of them; ``trajectories`` compares
+  the probe and the energies over time on the ``scenes`` (the slides' Report #5 block, a
+  2D and a 3D cantilever released from their static deflection);
+- ``frequencies``: the lowest ω of K φ = ω² M φ by each framework's own eigen solution,
+  against the oracle (within ``frequency_tolerance``, the eigenproblem's round-off) and
+  against Euler–Bernoulli theory on the slender cantilever as the mesh is refined.
+
+Exit status 1 when a trajectory or a frequency disagrees beyond its tolerance.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from .frequencies import frequency_table
+from .matrix_comparison import FRAMEWORKS, available_frameworks, matrix_comparison
+from .scenes import SCENES
+from .trajectories import trajectory_comparison
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``femcheck dynamics``."""
+    parser.add_argument("--levels", default="0,1,2,3",
+                        help="comma-separated slender-cantilever levels of the frequency table")
+    parser.add_argument("--report-dir", type=Path,
+                        help="report folder (default: reports/dynamics-<timestamp>)")
+
+
+TITLE = "Dynamics cross-checks"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the matrix, trajectory and frequency tables and write them as a report.
+
+    Exit status 1 when a trajectory or a frequency disagrees beyond its tolerance.
+    """
+    from femcheck.rendering import Section, Verdict, render_markdown, write_page
+    from femcheck.usage import EXIT_FAIL, EXIT_PASS, parse_levels
+
+    levels = tuple(parse_levels(args.levels))  # a usage error before anything is computed
+    frameworks = available_frameworks()
+    missing = sorted(set(FRAMEWORKS) - set(frameworks))
+    matrices = pd.concat([matrix_comparison(scene.problem, scene.damping or (20.0, 0.35),
+                                            frameworks[1:])
+                          for scene in (factory() for factory in SCENES.values())])
+    trajectories = trajectory_comparison(frameworks=frameworks)
+    frequencies_ = frequency_table(levels, frameworks)
+    disagreements = int((~trajectories["agrees"]).sum() + (~frequencies_["agrees"]).sum())
+    verdict = ("PASS: every framework agrees with the oracle" if not disagreements
+               else f"FAIL: {disagreements} comparisons beyond their tolerance")
+    matrix_table = matrices.pivot_table(index=["case", "framework"], columns="matrix",
+                                        values="difference", sort=False).reset_index()
+    sections = [
+        Section("", [Verdict(verdict, failed=bool(disagreements))]
+                + ([f"Not available here (left out): {', '.join(missing)}"] if missing else [])),
+        Section("Matrices against the oracle's (max-norm relative difference)", [matrix_table]),
+        Section("Trajectories (implicit Euler, consistent mass; max over time)",
+                [trajectories.drop(columns=["probe_max", "energy_max"])]),
+        Section("Natural frequencies of the slender cantilever (consistent mass)", [frequencies_]),
+    ]
+    print(render_markdown(TITLE, sections))
+    folder = args.report_dir or Path("reports") / time.strftime("dynamics-%Y%m%d-%H%M%S")
+    write_page(folder, TITLE, sections)
+    matrices.to_csv(folder / "matrices.csv", index=False)
+    trajectories.to_csv(folder / "trajectories.csv", index=False)
+    frequencies_.to_csv(folder / "frequencies.csv", index=False)
+    print(f"\nreport: {folder / 'index.html'}")
+    return EXIT_FAIL if disagreements else EXIT_PASS
+
+
+__all__ = ["add_arguments", "run"]

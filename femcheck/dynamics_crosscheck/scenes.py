@@ -1,0 +1,113 @@
+"""The dynamic runs compared between frameworks: a Problem, its damping, initial state and load.
+
+The slides' Report #5 block (pressure on, then released), and a slender 2D and a 3D
+cantilever released from their static deflection (``SCENES``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Callable
+
+import numpy as np
+
+from adapters.matrices import Matrices
+from femcheck.problem import Problem, Traction
+from reference.dynamics import Trajectory, simulate
+
+from .frequency_tolerance import FREQUENCY_FLOOR, rounding_sensitivity
+from .integration import simulate_matrices
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A dynamic run: the Problem, (c, ν_vis) or None, the initial state, the load in time,
+    the time span and step, and the probed dof (node-major)."""
+
+    name: str
+    problem: Problem
+    damping: tuple[float, float] | None
+    u0: np.ndarray | None
+    load_schedule: Callable[[float], float]
+    t_end: float
+    dt: float
+    probe: str
+    probe_dof: int
+
+    def tolerance(self) -> float:
+        """max(1e-10, (2 + ω₁ t_end)·s₁) for the trajectory differences between frameworks.
+
+        s₁ = ``rounding_sensitivity`` of mode 1 (which dominates these motions): the initial
+        energy ½u0ᵀKu0 moves by up to 2s₁ with K's rounding, and a frequency error s₁ω₁
+        shifts the phase by s₁ω₁t, i.e. the displacement by up to that fraction of its
+        amplitude. Stocky bodies are far below the 1e-10 floor of direct solves.
+        """
+        from reference.modes import natural_frequencies
+
+        omega = natural_frequencies(self.problem, 1).omega[0]
+        sensitivity = rounding_sensitivity(self.problem, 1)[0]
+        return max(FREQUENCY_FLOOR, (2.0 + omega * self.t_end) * sensitivity)
+
+    def simulate_reference(self) -> Trajectory:
+        """The oracle's own ``simulate`` of this scene (implicit Euler, consistent mass)."""
+        return simulate(self.problem, t_end=self.t_end, dt=self.dt, damping=self.damping,
+                        load_schedule=self.load_schedule, u0=self.u0)
+
+    def simulate(self, matrices: Matrices) -> Trajectory:
+        """``simulate_matrices`` of this scene on a framework's matrices."""
+        return simulate_matrices(matrices, t_end=self.t_end, dt=self.dt,
+                                 load_schedule=self.load_schedule, u0=self.u0,
+                                 probes={self.probe: self.probe_dof})
+
+
+def report5_scene(level: int = 1) -> Scene:
+    """The slides' Report #5: viscoelastic block, pressure on for t < 5, then released."""
+    import cases
+    from cases.dynamic_scenes import damping_of, load_schedule_of
+
+    problem = cases.build("report5_block", level)
+    probe = problem.probes["top_uy"]
+    return Scene("report5_block", problem, damping_of(problem), None, load_schedule_of(problem),
+                 t_end=10.0, dt=0.05, probe="top_uy",
+                 probe_dof=probe.node * problem.dim + probe.component)
+
+
+def released_scene(problem: Problem, probe: str, t_end: float, dt: float) -> Scene:
+    """Released from the oracle's static deflection under the Problem's load: u0 = that
+    static u, load off, no damping."""
+    import reference
+
+    static = reference.solve(problem)
+    if not static.ok:
+        raise RuntimeError(f"{problem.name}: the static solve failed: {static.reason}")
+    node, component = problem.probes[probe].node, problem.probes[probe].component
+    return Scene(problem.name, problem, None, static.displacement, lambda t: 0.0, t_end, dt,
+                 probe, node * problem.dim + component)
+
+
+def slender_cantilever_scene(level: int = 0) -> Scene:
+    """The L/D = 20 beam under a transverse end shear (in place of the case's axial pull),
+    released: bending vibration, one period of mode 1 (2π/ω₁ ≈ 57)."""
+    import cases
+    from femcheck.problem import Probe
+
+    problem = cases.build("slender_cantilever", level)
+    p = problem.params
+    tip = problem.probes["tip_ux"].node
+    problem = replace(problem, tractions=(Traction("tip", np.array([0.0, p["P"] / p["D"]])),),
+                      probes={"tip_uy": Probe(tip, 1)})
+    return released_scene(problem, "tip_uy", t_end=60.0, dt=0.25)
+
+
+def cantilever3d_scene(level: int = 0) -> Scene:
+    """The 3D box beam released from its end-shear deflection, about one period of mode 1."""
+    import cases
+
+    return released_scene(cases.build("cantilever3d", level), "tip_uz", t_end=5.0, dt=0.025)
+
+
+SCENES: dict[str, Callable[[], Scene]] = {
+    "report5_block": report5_scene,
+    "slender_cantilever": slender_cantilever_scene,
+    "cantilever3d": cantilever3d_scene,
+}

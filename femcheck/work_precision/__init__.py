@@ -1,0 +1,51 @@
+"""``femcheck bench``: the work-precision benchmark — what each framework and solver costs to
+reach an error.
+
+The command reads its options (``selection``), measures every case × level × adapter ×
+solver in isolated processes (``measurement``), derives the tables (``tables``: time per
+dof, exponents p of time ≈ c·dofsᵖ fitted by ``cost_fits``, the cheapest series to reach
+each target error), draws the plots (``figures``) and writes the folder (``page``).
+
+Exit status: 0 when every attempted run succeeded (a skipped adapter is not a failure),
+1 when a run failed or timed out, 2 on a usage error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from femcheck.rendering import markdown_table
+from femcheck.usage import EXIT_FAIL, EXIT_PASS
+
+from .measurement import measure
+from .page import write_bench_report
+from .selection import add_arguments, command_line, selection_from_args
+from .tables import bench_tables, printed_tables
+
+
+def run(args: argparse.Namespace) -> int:
+    """``femcheck bench``: measure, write the report folder, print the tables."""
+    selection, targets = selection_from_args(args)
+    folder = args.report_dir or Path("reports") / time.strftime("bench-%Y%m%d-%H%M%S")
+    progress = (lambda message: None) if args.quiet else (lambda message: print(message, file=sys.stderr, flush=True))
+    started = time.perf_counter()
+    raw, results = measure(selection, progress)
+    tables = bench_tables(results, targets, args.norm, args.fit_levels or None)
+    context = {"command": command_line(args), "duration": f"{time.perf_counter() - started:.1f} s",
+               "norm": args.norm, "fit_levels": args.fit_levels or "all"}
+    write_bench_report(folder, raw, tables, context, targets, args.norm)
+    for title, table in printed_tables(tables):
+        print(f"\n## {title}\n\n{markdown_table(table)}")
+    print(f"report: {folder / 'index.html'}")
+    # one failed repeat fails the benchmark too: a solver that crashes now and then is a finding
+    failed = raw[raw["status"].isin(["failed", "timeout"])]
+    for (case, level, adapter, solver, reason), runs in failed.groupby(
+            ["case", "level", "adapter", "solver", "reason"], sort=False):
+        print(f"  FAILED {case} level {level} {adapter}/{solver} ({len(runs)} of the runs): {reason}", file=sys.stderr)
+    return EXIT_FAIL if len(failed) else EXIT_PASS
+
+
+__all__ = ["add_arguments", "run"]
