@@ -19,9 +19,15 @@ import os
 import subprocess
 import sys
 from abc import ABC, abstractmethod
+from typing import TYPE_CHECKING
 
 from femcheck.problem import Problem
 from femcheck.solution import Solution
+
+if TYPE_CHECKING:  # imported when used: a worker that solves statics never loads them
+    import numpy as np
+
+    from femcheck.dynamic_system import DynamicSystem
 
 #: option "solver" values every adapter understands; specific solver names are also accepted.
 GENERIC_SOLVERS = ("auto", "direct", "iterative")
@@ -76,6 +82,30 @@ class Adapter(ABC):
         raise ValueError(
             f"{self.name}: unknown solver {requested!r}; valid: {', '.join(GENERIC_SOLVERS + known)}"
         )
+
+    def assemble_matrices(self, problem: Problem, damping=None) -> DynamicSystem:
+        """K, M (consistent and lumped), C (if ``damping`` = (c, ν_vis)) and f of ``problem``
+        by this framework, node-major (``femcheck.dynamic_system``). The default: it cannot."""
+        raise NotImplementedError(f"adapter {self.name!r} does not assemble its own K, M and C")
+
+    def natural_frequencies(self, problem: Problem, n_modes: int = 3,
+                            mass: str = "consistent") -> np.ndarray:
+        """The ``n_modes`` lowest ω (ascending) of K φ = ω² M φ on the free dofs by this
+        framework. The default: scipy's eigsh on the adapter's own matrices."""
+        return shift_invert_frequencies(self.assemble_matrices(problem), n_modes, mass)
+
+
+def shift_invert_frequencies(system: DynamicSystem, n_modes: int = 3,
+                             mass: str = "consistent") -> np.ndarray:
+    """The lowest ω of K φ = ω² M φ on the free dofs, scipy's eigsh in shift-invert about 0."""
+    import numpy as np
+    import scipy.sparse.linalg as spla
+
+    free = system.free
+    K = system.K[free][:, free].tocsc()
+    M = system.mass(mass)[free][:, free].tocsc()
+    values = spla.eigsh(K, k=n_modes, M=M, sigma=0.0, which="LM")[0]
+    return np.sqrt(np.sort(values))
 
 
 #: set in every isolated child (adapters/isolation.py): the child is already the sandbox

@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from femcheck.problem import Problem
 from femcheck.solution import Solution
 
 from .base import Adapter, module_available
+
+if TYPE_CHECKING:
+    from femcheck.dynamic_system import DynamicSystem
 
 
 class ReferenceAdapter(Adapter):
@@ -31,3 +36,24 @@ class ReferenceAdapter(Adapter):
         dirichlet = options.get("dirichlet", "lagrange" if solver == "superlu" else "elimination")
         return reference.solve(problem, dirichlet=dirichlet, solver=solver,
                                rtol=float(options.get("rtol", 1e-10)))
+
+    def assemble_matrices(self, problem: Problem, damping=None) -> DynamicSystem:
+        """The oracle's own assembly (reference.assembly), its lumped mass the slides' d+1 split."""
+        import reference
+        from femcheck.dynamic_system import DynamicSystem, damping_constants
+        from reference.constraints import constrained_dofs
+        from reference.dynamics import damping_matrix
+
+        damping = damping_constants(damping)
+        dofs, values = constrained_dofs(problem)
+        return DynamicSystem(
+            framework=self.name, dim=problem.dim, K=reference.stiffness_matrix(problem),
+            M=reference.mass_matrix(problem), M_lumped=reference.mass_matrix(problem, lumped=True),
+            C=None if damping is None else damping_matrix(problem, *damping),
+            f=reference.external_force(problem), constrained=dofs, prescribed=values)
+
+    def natural_frequencies(self, problem: Problem, n_modes: int = 3, mass: str = "consistent"):
+        """The oracle's own eigen solution (reference.modes)."""
+        from reference.modes import natural_frequencies
+
+        return natural_frequencies(problem, n_modes, mass).omega

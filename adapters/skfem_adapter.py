@@ -16,12 +16,14 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from femcheck.dynamic_system import DynamicSystem, damping_constants
 from femcheck.problem import Problem, nodal_field
 from femcheck.solution import Solution, SolverInfo, peak_memory_mb
 
 from .base import Adapter, library_versions, module_available
 from .material import lame_parameters, thickness
 from .mesh_maps import locate_facets, rigid_body_modes
+from .node_major import constrained_in_node_major, in_node_major, row_sum_lumping, viscous_problem
 
 #: P1 × P1 products (load fields times test functions) are degree 2: order 2 is exact.
 LOAD_QUADRATURE_ORDER = 2
@@ -227,6 +229,21 @@ class SkfemAdapter(Adapter):
         solution.timings = timings
         solution.peak_memory_mb = peak_memory_mb()
         return solution
+
+    def assemble_matrices(self, problem: Problem, damping=None) -> DynamicSystem:
+        """The adapter's K and f, its mass BilinearForm, C as K of (c, ν_vis), node-major."""
+        damping = damping_constants(damping)
+        mesh = skfem_mesh(problem)
+        system = assemble(problem, mesh=mesh)
+        order = system.dof_of_node.ravel()  # node-major dof k is skfem dof order[k]
+        C = (None if damping is None
+             else in_node_major(assemble(viscous_problem(problem, damping), mesh=mesh).K, order))
+        dofs, values = constrained_in_node_major(system.constrained,
+                                                 system.prescribed[system.constrained], order)
+        M = in_node_major(mass_matrix(problem, mesh=mesh), order)
+        return DynamicSystem(framework=self.name, dim=problem.dim, K=in_node_major(system.K, order),
+                             M=M, M_lumped=row_sum_lumping(M), C=C, f=system.f[order],
+                             constrained=dofs, prescribed=values)
 
 
 def mass_matrix(problem: Problem, mesh=None) -> sp.csr_matrix:

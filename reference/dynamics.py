@@ -29,6 +29,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.integrate import solve_ivp
 
+from femcheck.dynamic_system import DynamicSystem, check_mass_kind, damping_constants
 from femcheck.problem import Problem
 from reference import constraints
 from reference.assembly import mass_matrix, partial_connection_matrices, stiffness_matrix
@@ -37,7 +38,6 @@ from reference.material import effective_lame
 
 Method = Literal["implicit_euler", "explicit_euler", "ivp"]
 METHODS = ("implicit_euler", "explicit_euler", "ivp")
-MASSES = ("consistent", "lumped")
 LoadSchedule = Callable[[float], float]
 
 
@@ -46,84 +46,38 @@ def damping_matrix(problem: Problem, c: float, nu_vis: float) -> sp.csr_matrix:
     ν_vis in place of E and ν, in the material's plane mode (plane stress uses λ_c*)."""
     if problem.dim == 1:
         raise ValueError("damping: J^λ and J^μ (hence C) are defined in 2D and 3D only")
-    if not (np.isfinite(c) and c >= 0):
-        raise ValueError(f"damping: the viscous modulus c = {c!r} must be finite and ≥ 0")
-    if not -1.0 < nu_vis < 0.5:
-        raise ValueError(f"damping: ν_vis = {nu_vis!r} must lie in (−1, 0.5)")
+    c, nu_vis = damping_constants((c, nu_vis))
     lam_c, mu_c = effective_lame(replace(problem.material, E=c, nu=nu_vis))
     J_lambda, J_mu = partial_connection_matrices(problem)
     return (lam_c * J_lambda + mu_c * J_mu).tocsr()
 
 
-@dataclass(frozen=True)
-class DynamicSystem:
-    """The assembled matrices of one Problem, shared by all integrators.
-
-    C is None without damping. ``constrained``/``prescribed``: the Dirichlet dofs and ū.
-    ``scale`` multiplies A in the saddle matrix (its multipliers are λ_A/scale), so that
-    its blocks are of one size (see reference.constraints.constraint_scale).
-    """
-
-    M: sp.csr_matrix
-    K: sp.csr_matrix
-    C: sp.csr_matrix | None
-    f: np.ndarray
-    constrained: np.ndarray
-    prescribed: np.ndarray
-    scale: float
-    n_nodes: int
-    dim: int
-
-    @property
-    def n_dofs(self) -> int:
-        return self.n_nodes * self.dim
-
-    @property
-    def free(self) -> np.ndarray:
-        return np.setdiff1d(np.arange(self.n_dofs), self.constrained)
-
-    def damping_force(self, v: np.ndarray) -> np.ndarray:
-        return np.zeros_like(v) if self.C is None else self.C @ v
-
-    def violation(self, u: np.ndarray) -> float:
-        """max |Aᵀu − ū| (0 without constraints)."""
-        g = u[self.constrained] - self.prescribed
-        return float(np.abs(g).max()) if g.size else 0.0
-
-
 def dynamic_system(problem: Problem, mass: str = "consistent",
                    damping: tuple[float, float] | None = None) -> DynamicSystem:
     """Assemble M (consistent or lumped), K, C (if ``damping`` = (c, ν_vis)) and f_ext once."""
-    if mass not in MASSES:
-        raise ValueError(f"mass must be one of {MASSES}, got {mass!r}")
-    M = mass_matrix(problem, lumped=(mass == "lumped"))
-    C = None if damping is None else damping_matrix(problem, *_damping_pair(damping))
+    M = mass_matrix(problem, lumped=(check_mass_kind(mass) == "lumped"))
+    damping = damping_constants(damping)
+    C = None if damping is None else damping_matrix(problem, *damping)
     dofs, values = constraints.constrained_dofs(problem)
-    return DynamicSystem(M=M, K=stiffness_matrix(problem), C=C, f=external_force(problem),
-                         constrained=dofs, prescribed=values,
-                         scale=constraints.constraint_scale(M), n_nodes=problem.mesh.n_nodes,
-                         dim=problem.dim)
-
-
-def _damping_pair(damping) -> tuple[float, float]:
-    try:
-        c, nu_vis = damping
-        return float(c), float(nu_vis)
-    except (TypeError, ValueError):
-        raise ValueError(f"damping must be (c, nu_vis) or None, got {damping!r}") from None
+    return DynamicSystem(dim=problem.dim, K=stiffness_matrix(problem), M=M, C=C,
+                         f=external_force(problem), constrained=dofs, prescribed=values,
+                         mass_kind=mass)
 
 
 class BaumgarteAcceleration:
     """v̇ and the reactions Aλ_A from Hirai's saddle system, its matrix factorised once.
 
-    ``__call__(t, u, v)`` returns (v̇, A λ_A) for the load f_ext·schedule(t).
+    ``__call__(t, u, v)`` returns (v̇, A λ_A) for the load f_ext·schedule(t). ``scale``
+    multiplies A in the saddle matrix (its multipliers are λ_A/scale), so that its blocks
+    are of one size (see reference.constraints.constraint_scale).
     """
 
     def __init__(self, system: DynamicSystem, alpha: float, schedule: LoadSchedule):
         if not (np.isfinite(alpha) and alpha >= 0):
             raise ValueError(f"alpha (Baumgarte) = {alpha!r} must be finite and ≥ 0")
         self.system, self.alpha, self.schedule = system, float(alpha), schedule
-        A = system.scale * constraints.selection_matrix(system.constrained, system.n_dofs)
+        self.scale = constraints.constraint_scale(system.M)
+        A = self.scale * constraints.selection_matrix(system.constrained, system.n_dofs)
         saddle = sp.bmat([[system.M, -A], [-A.T, None]], format="csc")
         self._lu = spla.splu(saddle)
 
@@ -131,9 +85,9 @@ class BaumgarteAcceleration:
         s, n = self.system, self.system.n_dofs
         forces = -(s.K @ u) - s.damping_force(v) + _load_factor(self.schedule, t) * s.f
         drift = 2 * self.alpha * v[s.constrained] + self.alpha**2 * (u[s.constrained] - s.prescribed)
-        x = self._lu.solve(np.concatenate([forces, s.scale * drift]))
+        x = self._lu.solve(np.concatenate([forces, self.scale * drift]))
         reactions = np.zeros(n)
-        reactions[s.constrained] = s.scale * x[n:]
+        reactions[s.constrained] = self.scale * x[n:]
         return x[:n], reactions
 
 

@@ -333,7 +333,7 @@ def test_report5_block_presses_down_then_recovers():
 
 @pytest.mark.parametrize("kwargs, message", [
     (dict(method="rk4"), "method must be one of"),
-    (dict(mass="diagonal"), "mass must be one of"),
+    (dict(mass="diagonal"), "mass must be 'consistent' or 'lumped'"),
     (dict(dt=0.3), "whole number of steps"),
     (dict(dt=-0.1), "dt = -0.1"),
     (dict(damping=(20.0,)), r"damping must be \(c, nu_vis\)"),

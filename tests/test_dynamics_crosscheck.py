@@ -16,10 +16,11 @@ import numpy as np
 import pytest
 
 import cases
-from adapters.matrices import MATRIX_ASSEMBLERS, assemble_matrices
+from adapters.base import shift_invert_frequencies
+from adapters.matrices import assemble_matrices, matrix_frameworks
 from cases.dynamic_scenes import CANTILEVER_BETA_L
 from femcheck.compare import max_norm_relative_difference
-from femcheck.dynamics_crosscheck.frequencies import frequency_table, matrix_frequencies
+from femcheck.dynamics_crosscheck.frequencies import frequency_table
 from femcheck.dynamics_crosscheck.integration import simulate_matrices
 from femcheck.dynamics_crosscheck.matrix_comparison import matrix_comparison
 from femcheck.dynamics_crosscheck.scenes import SCENES, Scene
@@ -217,7 +218,7 @@ def wrong_mass_solver(how: str):
         m = assemble_matrices("skfem", problem)
         wrong = (replace(m, M=1.01 * m.M) if how == "density"
                  else replace(m, M=m.M_lumped))  # lumped where consistent is asked for
-        return matrix_frequencies(wrong, n_modes, mass)
+        return shift_invert_frequencies(wrong, n_modes, mass)
     return solve
 
 
@@ -259,7 +260,7 @@ def test_bad_input_is_named():
         simulate_matrices(matrices, t_end=1.0, dt=0.5, u0=np.zeros(3))
     with pytest.raises(ValueError, match="mass must be"):
         matrices.mass("diagonal")
-    assert set(MATRIX_ASSEMBLERS) == {"reference", "skfem", "fenicsx"}
+    assert set(matrix_frameworks()) == {"reference", "skfem", "fenicsx"}
 
 
 def test_the_command_prints_the_three_tables(capsys, tmp_path):

@@ -181,7 +181,7 @@ def test_bad_input_is_named():
         natural_frequencies(problem, 0)
     with pytest.raises(ValueError, match="sigma = 1.0"):
         natural_frequencies(problem, 2, sigma=1.0)
-    with pytest.raises(ValueError, match="mass must be one of"):
+    with pytest.raises(ValueError, match="mass must be 'consistent' or 'lumped'"):
         natural_frequencies(problem, 2, mass="diagonal")
 
 

@@ -7,38 +7,19 @@ from typing import Callable
 
 import numpy as np
 import pandas as pd
-import scipy.sparse.linalg as spla
 
-from adapters.matrices import Matrices, assemble_matrices
+from adapters.matrices import matrix_adapter
 from femcheck.problem import Problem
 
 from .frequency_tolerance import frequency_tolerance
 from .matrix_comparison import FRAMEWORKS
 
 
-def matrix_frequencies(matrices: Matrices, n_modes: int = 3, mass: str = "consistent"
-                       ) -> np.ndarray:
-    """The lowest ω of K φ = ω² M φ on the free dofs, scipy's eigsh in shift-invert about 0."""
-    free = matrices.free_dofs
-    K = matrices.K[free][:, free].tocsc()
-    M = matrices.mass(mass)[free][:, free].tocsc()
-    values = spla.eigsh(K, k=n_modes, M=M, sigma=0.0, which="LM")[0]
-    return np.sqrt(np.sort(values))
-
-
 def frequencies(framework: str, problem: Problem, n_modes: int = 3,
                 mass: str = "consistent") -> np.ndarray:
-    """The lowest ω by one framework's own eigen solution: the oracle's reference.modes,
-    eigsh on scikit-fem's matrices, SLEPc on dolfinx's."""
-    if framework == "reference":
-        from reference.modes import natural_frequencies
-
-        return natural_frequencies(problem, n_modes, mass).omega
-    if framework == "fenicsx":
-        from adapters.fenicsx.matrices import natural_frequencies
-
-        return natural_frequencies(problem, n_modes, mass)
-    return matrix_frequencies(assemble_matrices(framework, problem), n_modes, mass)
+    """The lowest ω by one framework's own eigen solution (``Adapter.natural_frequencies``:
+    the oracle's reference.modes, eigsh on scikit-fem's matrices, SLEPc on dolfinx's)."""
+    return matrix_adapter(framework).natural_frequencies(problem, n_modes, mass)
 
 
 FrequencySolver = Callable[[Problem, int, str], np.ndarray]

@@ -1,8 +1,8 @@
 """One integrator on any framework's matrices: the oracle's Euler loop on assembled K, M, C, f.
 
-``simulate_matrices`` builds the oracle's ``DynamicSystem`` from a framework's ``Matrices``
-and runs ``reference.dynamics.simulate_system`` (the loop ``simulate`` runs), so the
-trajectories of two frameworks differ only by their matrices.
+``simulate_matrices`` runs ``reference.dynamics.simulate_system`` (the loop ``simulate``
+runs) on a framework's assembled ``DynamicSystem``, so the trajectories of two frameworks
+differ only by their matrices.
 """
 
 from __future__ import annotations
@@ -11,21 +11,11 @@ from typing import Callable
 
 import numpy as np
 
-from adapters.matrices import Matrices
-from reference.constraints import constraint_scale
-from reference.dynamics import DynamicSystem, Trajectory, simulate_system
+from femcheck.dynamic_system import DynamicSystem
+from reference.dynamics import Trajectory, simulate_system
 
 
-def dynamic_system_of(matrices: Matrices, mass: str = "consistent") -> DynamicSystem:
-    """The oracle's DynamicSystem built from a framework's matrices."""
-    M = matrices.mass(mass)
-    return DynamicSystem(M=M, K=matrices.K, C=matrices.C, f=matrices.f,
-                         constrained=matrices.constrained_dofs, prescribed=matrices.prescribed,
-                         scale=constraint_scale(M), n_nodes=matrices.n_dofs // matrices.dim,
-                         dim=matrices.dim)
-
-
-def simulate_matrices(matrices: Matrices, *, t_end: float, dt: float,
+def simulate_matrices(matrices: DynamicSystem, *, t_end: float, dt: float,
                       method: str = "implicit_euler", mass: str = "consistent",
                       load_schedule: Callable[[float], float] | None = None,
                       u0: np.ndarray | None = None, v0: np.ndarray | None = None,
@@ -42,7 +32,7 @@ def simulate_matrices(matrices: Matrices, *, t_end: float, dt: float,
     if n_steps < 1 or abs(n_steps * dt - t_end) > 1e-9 * t_end:
         raise ValueError(f"t_end = {t_end} must be a whole number ≥ 1 of steps dt = {dt} > 0")
     u, v = (_flat(x, matrices.n_dofs, name) for x, name in ((u0, "u0"), (v0, "v0")))
-    return simulate_system(dynamic_system_of(matrices, mass), n_steps=n_steps, dt=dt,
+    return simulate_system(matrices.with_mass(mass), n_steps=n_steps, dt=dt,
                            method=method, u0=u, v0=v, probe_dofs=probes or {},
                            load_schedule=load_schedule, alpha=alpha, mass=mass,
                            info={"n_steps": n_steps, "framework": matrices.framework})

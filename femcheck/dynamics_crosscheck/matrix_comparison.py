@@ -17,7 +17,7 @@ from femcheck.problem import Problem
 FRAMEWORKS = ("reference", "skfem", "fenicsx")
 
 
-#: The parts of ``Matrices`` compared entry by entry.
+#: The parts of a ``DynamicSystem`` compared entry by entry.
 MATRIX_FIELDS = ("K", "M", "M_lumped", "C", "f")
 
 
@@ -35,7 +35,7 @@ def matrix_comparison(problem: Problem, damping=None,
     rows = []
     for name in frameworks:
         matrices = assemble_matrices(name, problem, damping)
-        same_constraints = (np.array_equal(matrices.constrained_dofs, oracle.constrained_dofs)
+        same_constraints = (np.array_equal(matrices.constrained, oracle.constrained)
                             and np.array_equal(matrices.prescribed, oracle.prescribed))
         for field in MATRIX_FIELDS:
             mine, theirs = getattr(matrices, field), getattr(oracle, field)

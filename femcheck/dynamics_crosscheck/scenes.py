@@ -11,7 +11,7 @@ from typing import Callable
 
 import numpy as np
 
-from adapters.matrices import Matrices
+from femcheck.dynamic_system import DynamicSystem
 from femcheck.problem import Problem, Traction
 from reference.dynamics import Trajectory, simulate
 
@@ -53,7 +53,7 @@ class Scene:
         return simulate(self.problem, t_end=self.t_end, dt=self.dt, damping=self.damping,
                         load_schedule=self.load_schedule, u0=self.u0)
 
-    def simulate(self, matrices: Matrices) -> Trajectory:
+    def simulate(self, matrices: DynamicSystem) -> Trajectory:
         """``simulate_matrices`` of this scene on a framework's matrices."""
         return simulate_matrices(matrices, t_end=self.t_end, dt=self.dt,
                                  load_schedule=self.load_schedule, u0=self.u0,

@@ -18,11 +18,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from femcheck.dynamic_system import DynamicSystem, check_mass_kind, damping_constants
 from femcheck.problem import Problem
 
 from ..material import thickness
-from ..matrices import (Matrices, constrained_in_node_major, damping_constants, in_node_major,
-                        row_sum_lumping, viscous_problem)
+from ..node_major import constrained_in_node_major, in_node_major, row_sum_lumping, viscous_problem
 from .adapter import FenicsxAdapter, FenicsxRun
 
 #: SLEPc's relative residual tolerance ‖Kφ − ω²Mφ‖/(|ω²|‖φ‖): near round-off, so the
@@ -74,7 +74,7 @@ def node_major_order(run: FenicsxRun) -> np.ndarray:
     return order
 
 
-def assemble_matrices(problem: Problem, damping=None) -> Matrices:
+def assemble_matrices(problem: Problem, damping=None) -> DynamicSystem:
     """K, M, lumped M, C (if ``damping`` = (c, ν_vis)) and f assembled by dolfinx, node-major."""
     from . import compat
 
@@ -89,8 +89,8 @@ def assemble_matrices(problem: Problem, damping=None) -> Matrices:
         C = in_node_major(petsc_to_csr(compat.assemble_matrix(viscous.a)), node_major_order(viscous))
     dofs, values = constrained_in_node_major(run.constrained,
                                              run.prescribed.x.array[run.constrained], order)
-    return Matrices(framework="fenicsx", dim=problem.dim, K=K, M=M, M_lumped=row_sum_lumping(M), C=C,
-                    f=run.f.array[order].copy(), constrained_dofs=dofs, prescribed=values)
+    return DynamicSystem(framework="fenicsx", dim=problem.dim, K=K, M=M, M_lumped=row_sum_lumping(M),
+                         C=C, f=run.f.array[order].copy(), constrained=dofs, prescribed=values)
 
 
 def natural_frequencies(problem: Problem, n_modes: int = 3, mass: str = "consistent",
@@ -102,8 +102,7 @@ def natural_frequencies(problem: Problem, n_modes: int = 3, mass: str = "consist
 
     from . import compat
 
-    if mass not in ("consistent", "lumped"):
-        raise ValueError(f"mass must be 'consistent' or 'lumped', got {mass!r}")
+    check_mass_kind(mass)
     run = assembled_run(problem)
     K = compat.assemble_matrix(run.a)
     M = compat.assemble_matrix(mass_form(run))
@@ -148,4 +147,21 @@ def natural_frequencies(problem: Problem, n_modes: int = 3, mass: str = "consist
     return np.sqrt(values)
 
 
-__all__ = ["EIGEN_TOLERANCE", "assemble_matrices", "natural_frequencies", "petsc_to_csr"]
+class FenicsxMatrixAdapter(FenicsxAdapter):
+    """FenicsxAdapter with its dynamics capabilities: its own K, M, C, f and SLEPc frequencies.
+
+    These two methods belong on FenicsxAdapter itself (adapters/fenicsx/adapter.py), where
+    they move when that file is free; until then ``adapters.matrices.matrix_adapter`` hands
+    out this class for "fenicsx".
+    """
+
+    def assemble_matrices(self, problem: Problem, damping=None) -> DynamicSystem:
+        return assemble_matrices(problem, damping)
+
+    def natural_frequencies(self, problem: Problem, n_modes: int = 3,
+                            mass: str = "consistent") -> np.ndarray:
+        return natural_frequencies(problem, n_modes, mass)
+
+
+__all__ = ["EIGEN_TOLERANCE", "FenicsxMatrixAdapter", "assemble_matrices", "natural_frequencies",
+           "petsc_to_csr"]
