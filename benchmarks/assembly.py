@@ -41,6 +41,7 @@ import scipy.sparse.linalg as spla
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from cases.meshes import box  # noqa: E402
+from femcheck.compare import max_norm_relative_difference  # noqa: E402
 from femcheck.problem import Material, Mesh, Problem  # noqa: E402
 from reference import sparsity  # noqa: E402
 from reference.assembly import stiffness_matrix  # noqa: E402
@@ -165,10 +166,6 @@ def dolfinx_assembly(mesh: Mesh, repeats: int, n_create_box: int | None = None) 
             "nnz": int(A.getInfo()["nz_used"])}
 
 
-def relative_difference(A: sp.spmatrix, B: sp.spmatrix) -> float:
-    return float(abs(A - B).max() / abs(B).max())
-
-
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=40, help="cubes per side (6 tets each)")
@@ -232,7 +229,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"\ncross-check: oracle nnz(K) = {K.nnz}")
     if "skfem" in results:
         print(f"  max|K_oracle − K_skfem| / max|K_skfem| = "
-              f"{relative_difference(K, results['skfem']['K']):.2e}")
+              f"{max_norm_relative_difference(K, results['skfem']['K']):.2e}")
     if "dolfinx" in results:
         frobenius = spla.norm(K)
         print(f"  dolfinx nnz = {results['dolfinx']['nnz']}, ‖K‖_F: oracle {frobenius:.12e}, "

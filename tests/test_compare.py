@@ -3,7 +3,10 @@
 import numpy as np
 import pytest
 
-from femcheck.compare import compare_fields, compare_solutions, relative_difference
+import scipy.sparse as sp
+
+from femcheck.compare import (compare_fields, compare_solutions, max_norm_relative_difference,
+                              relative_difference)
 from femcheck.problem import Dirichlet, Material, Mesh, Probe, Problem
 from femcheck.solution import Solution, failed
 
@@ -72,6 +75,20 @@ def test_relative_difference_and_its_zero_reference_rule():
     assert relative_difference(0.0, 0.0) == 0.0
     with pytest.raises(ValueError, match="strain_energy"):
         relative_difference(np.nan, 1.0, "strain_energy")
+
+
+def test_max_norm_relative_difference_follows_the_same_zero_reference_rule():
+    """The field form of relative_difference: max |a − b| / max |b|, absolute when b = 0,
+    for arrays and sparse matrices alike (sparse: no densifying, an empty difference is 0)."""
+    b = np.array([[1.0, -4.0], [2.0, 0.0]])
+    a = b + np.array([[0.0, 0.2], [0.0, -0.1]])
+    assert max_norm_relative_difference(a, b) == pytest.approx(0.2 / 4.0, abs=ROUNDOFF)
+    assert max_norm_relative_difference(sp.csr_matrix(a), sp.csr_matrix(b)) == pytest.approx(
+        0.05, abs=ROUNDOFF)
+    assert max_norm_relative_difference(sp.csr_matrix(b), sp.csr_matrix(b)) == 0.0
+    assert max_norm_relative_difference(np.full(3, 1e-3), np.zeros(3)) == 1e-3  # absolute
+    # one large entry elsewhere does not hide a difference: the scale is b's largest entry
+    assert max_norm_relative_difference(np.array([1.0, 1.5]), np.array([1.0, 1.0])) == 0.5
 
 
 def test_compare_solutions_reports_field_energy_and_probe_differences():

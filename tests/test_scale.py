@@ -15,6 +15,7 @@ import cases
 from adapters import get_adapter
 from adapters.isolation import run_isolated
 from cases.meshes import BoxRecipe, box
+from femcheck.compare import max_norm_relative_difference
 
 # Identical discretisations solved directly differ by round-off only (measured ≤ 5e-12
 # between the two mesh paths, serial and 2 ranks; MUMPS orders the two meshes differently).
@@ -31,16 +32,12 @@ def tet_set(points: np.ndarray, cells: np.ndarray) -> set:
     return {tuple(sorted(map(tuple, tet))) for tet in corners}
 
 
-def relative_difference(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.abs(a - b).max() / np.abs(b).max())
-
-
 def assert_same_solution(native, arrays) -> None:
     assert native.status == arrays.status == "ok", (native.reason, arrays.reason)
     assert native.extra["mesh"] == "native" and arrays.extra["mesh"] == "arrays"
     differences = {
-        "displacement": relative_difference(native.displacement, arrays.displacement),
-        "reactions": relative_difference(native.reactions, arrays.reactions),
+        "displacement": max_norm_relative_difference(native.displacement, arrays.displacement),
+        "reactions": max_norm_relative_difference(native.reactions, arrays.reactions),
         "strain_energy": abs(native.strain_energy / arrays.strain_energy - 1.0),
         "external_work": abs(native.external_work / arrays.external_work - 1.0),
     }
