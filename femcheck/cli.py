@@ -14,8 +14,7 @@ import time
 from pathlib import Path
 
 from femcheck.faults import Interrupted, UnusableFolder, interrupts_raised
-
-EXIT_PASS, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+from femcheck.usage import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, UsageError
 
 DESCRIPTION = """\
 femcheck cross-checks finite element frameworks (scikit-fem, FEniCSx) against a
@@ -34,14 +33,10 @@ Exit status: 0 every check passed, 1 a check failed, 2 usage error.
 
 # Further commands, each a module with add_arguments(parser) and run(args) -> exit status.
 EXTRA_COMMANDS = {
-    "bench": ("femcheck.bench", "work-precision benchmark: error against run time per adapter and solver"),
+    "bench": ("femcheck.work_precision", "work-precision benchmark: error against run time per adapter and solver"),
     "stress": ("femcheck.stress", "numerical-stability stress tests: time steps, locking, conditioning, scaling"),
-    "dynamics": ("femcheck.dynamics_check", "dynamics cross-checks: M, K, C, trajectories and natural frequencies"),
+    "dynamics": ("femcheck.dynamics_crosscheck", "dynamics cross-checks: M, K, C, trajectories and natural frequencies"),
 }
-
-
-class UsageError(Exception):
-    """A bad command line: reported in one line, exit status 2."""
 
 
 def _split(text: str | None) -> list[str] | None:

@@ -20,7 +20,7 @@ from scipy.integrate import solve_ivp
 import cases
 import reference
 from contracts.rigid_modes import rigid_body_modes
-from cases.dynamics import damping_of, load_schedule_of
+from cases.dynamic_scenes import damping_of, load_schedule_of
 from reference.constraints import constrained_dofs
 from reference.dynamics import (damping_matrix, dynamic_system, explicit_euler_critical_step,
                                 first_order_rhs, simulate)
@@ -334,7 +334,7 @@ def test_report5_block_presses_down_then_recovers():
 
 @pytest.mark.parametrize("kwargs, message", [
     (dict(method="rk4"), "method must be one of"),
-    (dict(mass="diagonal"), "mass must be one of"),
+    (dict(mass="diagonal"), "mass must be 'consistent' or 'lumped'"),
     (dict(dt=0.3), "whole number of steps"),
     (dict(dt=-0.1), "dt = -0.1"),
     (dict(damping=(20.0,)), r"damping must be \(c, nu_vis\)"),

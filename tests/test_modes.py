@@ -27,7 +27,7 @@ import scipy.sparse.linalg as spla
 
 import cases
 import reference
-from cases.dynamics import CANTILEVER_BETA_L, euler_bernoulli_frequencies
+from cases.dynamic_scenes import CANTILEVER_BETA_L, euler_bernoulli_frequencies
 from reference.dynamics import dynamic_system
 from reference.modes import natural_frequencies
 
@@ -181,7 +181,7 @@ def test_bad_input_is_named():
         natural_frequencies(problem, 0)
     with pytest.raises(ValueError, match="sigma = 1.0"):
         natural_frequencies(problem, 2, sigma=1.0)
-    with pytest.raises(ValueError, match="mass must be one of"):
+    with pytest.raises(ValueError, match="mass must be 'consistent' or 'lumped'"):
         natural_frequencies(problem, 2, mass="diagonal")
 
 

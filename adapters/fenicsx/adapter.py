@@ -27,11 +27,10 @@ import numpy as np
 
 from contracts.problem import Problem, nodal_field
 from contracts.solution import Solution, SolverInfo, peak_memory_mb
+from contracts.rigid_modes import rigid_body_modes
 
 from ..base import Adapter, module_available
 from ..material import lame_parameters, thickness
-from contracts.rigid_modes import rigid_body_modes
-
 from ..mesh_maps import locate_facets
 
 #: "native_mesh": "auto" builds a recipe mesh natively from this many dofs (below it the
