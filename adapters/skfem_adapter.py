@@ -18,8 +18,8 @@ import scipy.sparse.linalg as spla
 
 from contracts.dynamic_system import DynamicSystem, damping_constants
 from contracts.problem import Problem, nodal_field
-from contracts.solution import Solution, SolverInfo, peak_memory_mb
 from contracts.rigid_modes import rigid_body_modes
+from contracts.solution import Solution, SolverInfo, peak_memory_mb
 
 from .base import Adapter, library_versions, module_available
 from .material import lame_parameters, thickness

@@ -40,8 +40,8 @@ import scipy.sparse.linalg as spla
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from cases.meshes import box  # noqa: E402
-from femcheck.compare import max_norm_relative_difference  # noqa: E402
 from contracts.problem import Material, Mesh, Problem  # noqa: E402
+from femcheck.compare import max_norm_relative_difference  # noqa: E402
 from reference import sparsity  # noqa: E402
 from reference.assembly import stiffness_matrix  # noqa: E402
 from reference.material import lame_parameters  # noqa: E402

@@ -15,11 +15,26 @@ Registered cases (``list_cases()``; ``CASES[name]`` holds each one's parameters)
 - ``mesh_file``: a mesh file read by meshio plus a TOML/JSON description (``load_case``).
 """
 
-from cases.registry import (CASES, CaseError, CaseInfo, UnknownCase, UnknownParameter, build,
-                            get, list_cases)
-from cases import cantilever, manufactured, mesh_file, patch, square, tetrahedron  # noqa: F401  (registers the cases)
-from cases import dynamic_scenes  # noqa: F401  (registers the dynamic scenes, not in the default suite)
+from cases import (  # noqa: F401  (registers the cases)
+                            cantilever,
+                            dynamic_scenes,  # noqa: F401  (registers the dynamic scenes, not in the default suite)
+                            manufactured,
+                            mesh_file,
+                            patch,
+                            square,
+                            tetrahedron,
+)
 from cases.mesh_file import load_case
+from cases.registry import (
+                            CASES,
+                            CaseError,
+                            CaseInfo,
+                            UnknownCase,
+                            UnknownParameter,
+                            build,
+                            get,
+                            list_cases,
+)
 
 __all__ = ["CASES", "CaseError", "CaseInfo", "UnknownCase", "UnknownParameter", "build", "get",
            "list_cases", "load_case"]

@@ -32,10 +32,10 @@ from functools import partial
 
 import numpy as np
 
-from cases.meshes import (BoxRecipe, node_at, perturb as perturbed, recipe_box, rectangle,
-                          with_groups)
+from cases.meshes import BoxRecipe, node_at, recipe_box, rectangle, with_groups
+from cases.meshes import perturb as perturbed
 from cases.registry import CaseError, case, positive
-from contracts.problem import Dirichlet, ExactSolution, Material, Mesh, Problem, Probe, Traction
+from contracts.problem import Dirichlet, ExactSolution, Material, Mesh, Probe, Problem, Traction
 
 
 def _plane_stress_constants(E: float, nu: float, plane: str) -> tuple[float, float]:

@@ -19,7 +19,8 @@ from functools import partial
 import numpy as np
 
 from cases.elasticity import lame
-from cases.meshes import box, perturb as perturbed, rectangle, with_groups
+from cases.meshes import box, rectangle, with_groups
+from cases.meshes import perturb as perturbed
 from cases.registry import CaseError, case
 from contracts.problem import BodyForce, Dirichlet, ExactSolution, Material, Mesh, Problem
 

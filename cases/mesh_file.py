@@ -63,8 +63,8 @@ import numpy as np
 
 from cases.meshes import node_at, orient
 from cases.registry import CaseError, build, case, is_number
-from contracts.problem import BodyForce, Dirichlet, Material, Mesh, Problem, Probe, Traction
 from contracts.geometry import boundary_facets
+from contracts.problem import BodyForce, Dirichlet, Material, Mesh, Probe, Problem, Traction
 
 DOMAIN = {3: "tetra", 2: "triangle"}
 FACET = {3: "triangle", 2: "line"}

@@ -35,8 +35,8 @@ from typing import Callable
 
 import numpy as np
 
-from contracts.problem import Mesh
 from contracts.geometry import boundary_facets, signed_measures
+from contracts.problem import Mesh
 
 DIAGONALS = ("right", "left", "alternating", "crossed")
 TET_PATTERNS = ("kuhn", "five")

@@ -14,7 +14,8 @@ from functools import partial
 
 import numpy as np
 
-from cases.meshes import box, perturb as perturbed, rectangle, with_groups
+from cases.meshes import box, rectangle, with_groups
+from cases.meshes import perturb as perturbed
 from cases.registry import CaseError, case
 from contracts.problem import Dirichlet, ExactSolution, Material, Mesh, Problem
 

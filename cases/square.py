@@ -20,9 +20,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from cases.meshes import node_at, perturb as perturbed, rectangle, with_groups
+from cases.meshes import node_at, rectangle, with_groups
+from cases.meshes import perturb as perturbed
 from cases.registry import case, positive
-from contracts.problem import Dirichlet, Material, Problem, Probe, Traction
+from contracts.problem import Dirichlet, Material, Probe, Problem, Traction
 
 
 @case("square", dims=2, levels=(0, 1, 2, 3), has_exact=False,

@@ -22,10 +22,11 @@ from functools import partial
 
 import numpy as np
 
-from cases.meshes import box, node_at, perturb as perturbed, with_groups
+from cases.meshes import box, node_at, with_groups
+from cases.meshes import perturb as perturbed
 from cases.patch import linear_displacement, linear_gradient
 from cases.registry import case, positive
-from contracts.problem import Dirichlet, ExactSolution, Material, Mesh, Problem, Probe, Traction
+from contracts.problem import Dirichlet, ExactSolution, Material, Mesh, Probe, Problem, Traction
 
 
 def unit_tetrahedron() -> Mesh:

@@ -19,7 +19,6 @@ from typing import BinaryIO, Callable, Literal
 
 import numpy as np
 
-
 Status = Literal["ok", "failed", "skipped", "timeout"]
 
 

@@ -26,8 +26,14 @@ import numbers
 import numpy as np
 from scipy.spatial import cKDTree
 
-from contracts.geometry import (boundary_facets, cell_facets, facet_keys, facet_sides,
-                                longest_edges, signed_measures)
+from contracts.geometry import (
+    boundary_facets,
+    cell_facets,
+    facet_keys,
+    facet_sides,
+    longest_edges,
+    signed_measures,
+)
 from contracts.problem import Problem
 from contracts.rigid_modes import free_rigid_body_motions
 

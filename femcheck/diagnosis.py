@@ -28,10 +28,10 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg
 
-from femcheck.compare import as_nodal_field
-from femcheck.convergence import observed_order
 from contracts.problem import Problem
 from contracts.rigid_modes import rigid_body_modes
+from femcheck.compare import as_nodal_field
+from femcheck.convergence import observed_order
 
 FindingKind = Literal[
     "identical", "rigid_body", "scale", "boundary", "load", "discretisation", "unexplained"

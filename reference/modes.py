@@ -20,8 +20,8 @@ import scipy.linalg
 import scipy.sparse.linalg as spla
 
 from contracts.problem import Problem
-from reference.dynamics import dynamic_system
 from contracts.rigid_modes import rigid_body_modes
+from reference.dynamics import dynamic_system
 
 #: Above this many free dofs the dense damped eigenproblem (2n × 2n) is refused.
 DENSE_LIMIT = 3000

@@ -14,12 +14,12 @@ import pyamg
 import scipy
 
 from contracts.problem import Problem
+from contracts.rigid_modes import rigid_body_modes
 from contracts.solution import Solution, peak_memory_mb
 from reference import constraints, postprocess
 from reference.assembly import stiffness_matrix
 from reference.linear_solvers import cg_amg_solve, direct_solve
 from reference.loads import external_force
-from contracts.rigid_modes import rigid_body_modes
 
 # "auto" uses SuperLU below these many dofs, CG+AMG above: SuperLU's fill grows much
 # faster in 3D (measured: 70k dofs of the 3D cantilever took 123 s direct, 2 s with AMG).

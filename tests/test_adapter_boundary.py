@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 import cases
+from contracts.solution import Solution, load_solution, save_solution
 from femcheck.admission import admit
 from femcheck.cli import EXIT_FAIL, main
 from femcheck.harness import run_suite
-from contracts.solution import Solution, load_solution, save_solution
 
 FAULTS = "tests.fault_adapters"
 

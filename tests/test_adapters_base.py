@@ -8,16 +8,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from adapter_problems import box, plate
 
 from adapters import ADAPTERS, get_adapter
 from adapters.material import lame_parameters
 from adapters.mesh_maps import locate_facets
-from contracts.rigid_modes import rigid_body_modes
-from contracts.solution import load_solution, save_solution
 from contracts.problem import Material
-from contracts.solution import Solution, SolverInfo
-
-from adapter_problems import box, plate
+from contracts.rigid_modes import rigid_body_modes
+from contracts.solution import Solution, SolverInfo, load_solution, save_solution
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -12,13 +12,12 @@ import functools
 import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
+from adapter_problems import box, permuted, plate
 
 from adapters import get_adapter
-from femcheck.roundoff import roundoff_tolerance
 from contracts.problem import Problem
 from contracts.solution import Solution
-
-from adapter_problems import box, permuted, plate
+from femcheck.roundoff import roundoff_tolerance
 
 ROUND_OFF = 1e-10  # identical discretisation + direct solve: only round-off differs
 FRAMEWORKS = ["skfem", pytest.param("fenicsx", marks=pytest.mark.fenicsx)]

@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
+from cases.meshes import box
 from contracts.problem import Material, Mesh, Problem
 from reference import assembly, elements, rod, simplex, sparsity, tetrahedron, triangle
 from reference.component_gradients import gradients_and_measures
 from reference.material import cross_section
 from reference.samples import box_mesh, interval_mesh, rectangle_mesh
-from cases.meshes import box
 
 # Both sides sum the same products in different orders, from gradients computed by
 # different (algebraically equal) formulas: rounding only, ~1e-15 of the largest entry.

@@ -17,8 +17,8 @@ import pytest
 import cases
 from adapters.reference_adapter import ReferenceAdapter
 from femcheck.cli import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, main
-from femcheck.work_precision.tables import fastest_table, scaling_table
 from femcheck.work_precision.cost_fits import cost_to_reach, fastest_to_target, scaling_exponent
+from femcheck.work_precision.tables import fastest_table, scaling_table
 from reference import solve
 from reference.errors import error_norms
 

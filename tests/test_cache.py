@@ -7,9 +7,8 @@ import dataclasses
 import numpy as np
 
 import cases
+from contracts.solution import Solution, SolverInfo, load_solution, save_solution
 from femcheck.cache import ResultCache, solve_key
-from contracts.solution import load_solution, save_solution
-from contracts.solution import Solution, SolverInfo
 
 VERSIONS = {"scikit-fem": "12.0.2", "numpy": "1.24.2"}
 

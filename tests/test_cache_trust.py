@@ -153,8 +153,8 @@ def test_an_edited_user_adapter_module_is_solved_again_and_fails(tmp_path, monke
 
 def test_an_edited_project_module_the_child_imported_invalidates_its_results(tmp_path, monkeypatch):
     # contracts/validation.py was outside the old code hash; the child's manifest lists it
-    import femcheck.cache
     import contracts.validation
+    import femcheck.cache
 
     case_file = _write_case(tmp_path)
     _run_case_file(tmp_path, case_file, adapters=("reference",))

@@ -20,11 +20,11 @@ from pathlib import Path
 import meshio
 import numpy as np
 import pytest
+from mesh_files import write_gmsh_rectangle
 
 import cases
 from cases import meshes
 from cases.registry import CaseError
-from mesh_files import write_gmsh_rectangle
 
 VALID = {
     "mesh": "plate.msh", "E": 200.0, "nu": 0.25, "plane": "stress", "thickness": 0.5,

@@ -14,15 +14,15 @@ from dataclasses import fields
 import meshio
 import numpy as np
 import pytest
+from mesh_files import write_gmsh_rectangle
 
 import cases
 from cases import meshes
 from cases.cantilever import tip_deflection
 from cases.elasticity import lame, stress
 from cases.manufactured import sine_body_force
-from mesh_files import write_gmsh_rectangle
-from contracts.problem import Problem
 from contracts.geometry import boundary_facets, signed_measures
+from contracts.problem import Problem
 from contracts.validation import validate
 
 BUILT_IN = [info.name for info in cases.list_cases() if not info.required]

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg
 
+from contracts.problem import Dirichlet, Material, Mesh, Problem, Traction
 from contracts.rigid_modes import rigid_body_modes
 from femcheck.diagnosis import diagnose
-from contracts.problem import Dirichlet, Material, Mesh, Problem, Traction
 
 LENGTH, DEPTH, LOAD, E, NU = 10.0, 2.0, 1.0, 1000.0, 0.3
 # Least squares on exactly injected patterns: only round-off remains (fields are O(1)).

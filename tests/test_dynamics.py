@@ -19,11 +19,16 @@ from scipy.integrate import solve_ivp
 
 import cases
 import reference
-from contracts.rigid_modes import rigid_body_modes
 from cases.dynamic_scenes import damping_of, load_schedule_of
+from contracts.rigid_modes import rigid_body_modes
 from reference.constraints import constrained_dofs
-from reference.dynamics import (damping_matrix, dynamic_system, explicit_euler_critical_step,
-                                first_order_rhs, simulate)
+from reference.dynamics import (
+    damping_matrix,
+    dynamic_system,
+    explicit_euler_critical_step,
+    first_order_rhs,
+    simulate,
+)
 from reference.modes import damped_eigenvalues, natural_frequencies
 
 E, C_VISCOUS = 30.0, 20.0  # the slides' E and c (slide 42)

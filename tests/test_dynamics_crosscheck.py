@@ -14,20 +14,19 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from adapter_problems import box, permuted, plate
 
 import cases
 from adapters.base import shift_invert_frequencies
 from adapters.matrices import assemble_matrices, matrix_frameworks
 from cases.dynamic_scenes import CANTILEVER_BETA_L
+from contracts.problem import Material, Mesh, Problem
 from femcheck.compare import max_norm_relative_difference
 from femcheck.dynamics_crosscheck.frequencies import frequency_table
 from femcheck.dynamics_crosscheck.integration import simulate_matrices
 from femcheck.dynamics_crosscheck.matrix_comparison import matrix_comparison
 from femcheck.dynamics_crosscheck.scenes import SCENES, Scene
 from femcheck.dynamics_crosscheck.trajectories import compare_trajectories, trajectory_comparison
-from contracts.problem import Material, Mesh, Problem
-
-from adapter_problems import box, permuted, plate
 
 FRAMEWORKS = ["skfem", pytest.param("fenicsx", marks=pytest.mark.fenicsx)]
 #: identical discretisation and exact integration: the matrices differ by round-off only

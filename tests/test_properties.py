@@ -15,14 +15,15 @@ near-degenerate element, sets the tolerances); the material is random (E over 12
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import HealthCheck, assume, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 from scipy.spatial import Delaunay
 
 from cases.meshes import orient
-from contracts.problem import BodyForce, Dirichlet, Material, Mesh, PointLoad, Problem
-from femcheck.stress.quality import radius_ratio
 from contracts.geometry import boundary_facets
+from contracts.problem import BodyForce, Dirichlet, Material, Mesh, PointLoad, Problem
 from contracts.validation import validate
+from femcheck.stress.quality import radius_ratio
 
 MIN_RADIUS_RATIO = 0.1
 SETTINGS = dict(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
@@ -130,9 +131,9 @@ def test_skfem_agrees_with_the_oracle(problem):
 
 def test_a_wrong_plane_mode_is_caught_by_the_agreement_property():
     """Negative: the same comparison flags an adapter solving plane stress for plane strain."""
+    import reference
     from adapters.skfem_adapter import SkfemAdapter
     from femcheck.compare import compare_fields
-    import reference
 
     points = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.4, 0.6]], float)
     cells = orient(points, Delaunay(points).simplices)

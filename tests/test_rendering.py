@@ -6,8 +6,18 @@ import math
 import numpy as np
 import pandas as pd
 
-from femcheck.rendering import (Command, Emphasis, Findings, Section, Verdict, jsonable,
-                                markdown_table, render_html, render_markdown, write_page)
+from femcheck.rendering import (
+    Command,
+    Emphasis,
+    Findings,
+    Section,
+    Verdict,
+    jsonable,
+    markdown_table,
+    render_html,
+    render_markdown,
+    write_page,
+)
 
 PNG = bytes.fromhex("89504e470d0a1a0a")  # the PNG signature: enough to be embedded
 

@@ -18,9 +18,9 @@ import pytest
 
 from adapters import get_adapter, run_isolated
 from adapters.mesh_maps import locate_facets
+from contracts.problem import build_problem
 from femcheck.cli import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, main
 from femcheck.harness import run_suite
-from contracts.problem import build_problem
 
 ROUND_OFF = 1e-10  # same mesh, same forms, direct solves: only round-off differs
 

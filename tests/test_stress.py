@@ -10,15 +10,28 @@ import pytest
 
 import cases
 from femcheck.cli import main
-from femcheck.usage import EXIT_PASS, EXIT_USAGE
-from femcheck.stress.conditioning import (box_problem, conditioning_study, conditioning_slopes,
-                                          extreme_eigenvalues)
-from femcheck.stress.critical_step import (bisect_critical_step, critical_step_study, is_stable,
-                                      omega_max, omega_max_bound)
-from femcheck.stress.locking import locking_study, stream_displacement, stream_gradient, stream_problem
+from femcheck.stress.conditioning import (
+    box_problem,
+    conditioning_slopes,
+    conditioning_study,
+    extreme_eigenvalues,
+)
+from femcheck.stress.critical_step import (
+    bisect_critical_step,
+    critical_step_study,
+    is_stable,
+    omega_max,
+    omega_max_bound,
+)
+from femcheck.stress.locking import (
+    locking_study,
+    stream_displacement,
+    stream_gradient,
+    stream_problem,
+)
 from femcheck.stress.quality import cap_mesh, radius_ratio, simplex_angles, stretched_mesh
 from femcheck.stress.scale_invariance import dimensionless, scale_invariance_study, scaled_problem
-
+from femcheck.usage import EXIT_PASS, EXIT_USAGE
 
 # --- critical time step ----------------------------------------------------------------------
 

@@ -15,8 +15,8 @@ import pytest
 
 import cases
 from cases import meshes
-from contracts import validation as v
 from contracts import geometry, rigid_modes
+from contracts import validation as v
 from contracts.geometry import signed_measures
 from contracts.problem import BodyForce, Dirichlet, Material, Mesh, PointLoad, Probe, Traction
 

@@ -26,8 +26,8 @@ import time
 import numpy as np
 
 from contracts.problem import Problem, nodal_field
-from contracts.solution import Solution, SolverInfo, peak_memory_mb
 from contracts.rigid_modes import rigid_body_modes
+from contracts.solution import Solution, SolverInfo, peak_memory_mb
 
 from ..base import Adapter, module_available
 from ..material import lame_parameters, thickness
@@ -259,7 +259,6 @@ class FenicsxRun:
         """The rigid-body modes on this rank's owned dofs, orthonormalised, as a NullSpace."""
         from petsc4py import PETSc
 
-        from . import compat
 
         dim = self.problem.dim
         centre = self.problem.mesh.points.mean(axis=0)  # the same on every rank
@@ -277,9 +276,9 @@ class FenicsxRun:
 
     # -- postprocess -----------------------------------------------------------------------
     def postprocess(self, info: SolverInfo) -> Solution:
-        from . import compat
-
         from petsc4py import PETSc
+
+        from . import compat
 
         u_vec = compat.petsc_vector(self.uh)
         # K u with the framework's own unconstrained K, assembled as the action a(u, v): a

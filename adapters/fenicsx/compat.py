@@ -10,12 +10,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 import dolfinx
 import dolfinx.fem
 import dolfinx.fem.petsc
 import dolfinx.mesh
+import numpy as np
 import ufl
 
 VERSION = tuple(int(part) for part in dolfinx.__version__.split(".")[:2])

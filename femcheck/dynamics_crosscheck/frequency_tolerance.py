@@ -12,7 +12,6 @@ import scipy.sparse as sp
 
 from contracts.problem import Problem
 
-
 #: Floor of the frequency tolerance: an eigenproblem solved to round-off by two codes.
 FREQUENCY_FLOOR = 1e-10
 

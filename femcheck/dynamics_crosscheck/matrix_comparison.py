@@ -10,9 +10,8 @@ import numpy as np
 import pandas as pd
 
 from adapters.matrices import assemble_matrices
-from femcheck.compare import max_norm_relative_difference
 from contracts.problem import Problem
-
+from femcheck.compare import max_norm_relative_difference
 
 FRAMEWORKS = ("reference", "skfem", "fenicsx")
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from contracts.problem import BodyForce, Dirichlet, ExactSolution, Material, Problem, Probe
+from contracts.problem import BodyForce, Dirichlet, ExactSolution, Material, Probe, Problem
 
 POISSON_RATIOS = (0.3, 0.4, 0.45, 0.49, 0.499, 0.4999)
 STREAM_PROBE = (0.5, 0.25)

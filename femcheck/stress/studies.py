@@ -17,7 +17,6 @@ import pandas as pd
 
 from .study_figures import draw_critical_steps, draw_lines, draw_scale_map, plot_to_file
 
-
 STATUSES = ("ok", "warn", "fail")
 
 

@@ -8,11 +8,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from femcheck.rendering import (Command, Emphasis, Findings, Section, Verdict, jsonable,
-                                write_page)
+from femcheck.rendering import Command, Emphasis, Findings, Section, Verdict, jsonable, write_page
 
 from .studies import STATUSES, StudyResult
-
 
 #: Columns shown with all their digits (markdown_table's 3 significant digits turn ν = 0.4999 into 0.5).
 EXACT_COLUMNS = ("nu", "parameter", "E", "length_scale")

@@ -13,7 +13,6 @@ from pathlib import Path
 from femcheck.measures import NORMS
 from femcheck.usage import UsageError, parse_levels, parse_list, split_list
 
-
 DEFAULT_CASES = ("manufactured2d", "manufactured3d", "cantilever")
 
 

@@ -10,7 +10,6 @@ import pandas as pd
 from .cost_fits import fastest_to_target, scaling_exponent
 from .measurement import SCALED
 
-
 #: cost measures: the column of the results table each one reads
 COSTS = {"wall": "time_wall", "compute": "time_compute"}
 
