@@ -15,25 +15,27 @@ Registered cases (``list_cases()``; ``CASES[name]`` holds each one's parameters)
 - ``mesh_file``: a mesh file read by meshio plus a TOML/JSON description (``load_case``).
 """
 
-from cases import (  # noqa: F401  (registers the cases)
-                            cantilever,
-                            dynamic_scenes,  # noqa: F401  (registers the dynamic scenes, not in the default suite)
-                            manufactured,
-                            mesh_file,
-                            patch,
-                            square,
-                            tetrahedron,
+# importing a case module registers its cases (dynamic_scenes: the dynamic scenes, which are
+# not in the default suite)
+from cases import (  # noqa: F401
+    cantilever,
+    dynamic_scenes,
+    manufactured,
+    mesh_file,
+    patch,
+    square,
+    tetrahedron,
 )
 from cases.mesh_file import load_case
 from cases.registry import (
-                            CASES,
-                            CaseError,
-                            CaseInfo,
-                            UnknownCase,
-                            UnknownParameter,
-                            build,
-                            get,
-                            list_cases,
+    CASES,
+    CaseError,
+    CaseInfo,
+    UnknownCase,
+    UnknownParameter,
+    build,
+    get,
+    list_cases,
 )
 
 __all__ = ["CASES", "CaseError", "CaseInfo", "UnknownCase", "UnknownParameter", "build", "get",

@@ -576,7 +576,6 @@ def usable_E_range(problem: Problem) -> tuple[float, float]:
     """The Young's moduli for which the stiffness and the load-driven scales of
     ``solve_scales`` stay within [SMALLEST_SCALE, LARGEST_SCALE], loads fixed; (inf, 0)
     if none does."""
-    mesh = problem.mesh
     low, high = 0.0, np.inf
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         scales = solve_scales(problem)

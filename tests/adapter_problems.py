@@ -18,7 +18,10 @@ def structured_triangles(nx: int, ny: int, length: float, height: float):
     node = np.arange(points.shape[0]).reshape(nx + 1, ny + 1)
     a, b, c, d = node[:-1, :-1].ravel(), node[1:, :-1].ravel(), node[1:, 1:].ravel(), node[:-1, 1:].ravel()
     cells = np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
-    side = lambda line: np.column_stack([line[:-1], line[1:]])
+
+    def side(line: np.ndarray) -> np.ndarray:
+        return np.column_stack([line[:-1], line[1:]])
+
     boundaries = {"left": side(node[0, :]), "right": side(node[-1, :]),
                   "bottom": side(node[:, 0]), "top": side(node[:, -1])}
     return points, cells, boundaries
@@ -30,7 +33,10 @@ def structured_tetrahedra(n: int, size: tuple[float, float, float]):
     x, y, z = np.meshgrid(*axes, indexing="ij")
     points = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
     node = np.arange(points.shape[0]).reshape(n + 1, n + 1, n + 1)
-    corner = lambda i, j, k: node[i:n + i, j:n + j, k:n + k].ravel()
+
+    def corner(i: int, j: int, k: int) -> np.ndarray:
+        return node[i:n + i, j:n + j, k:n + k].ravel()
+
     v = [corner(i, j, k) for i in (0, 1) for j in (0, 1) for k in (0, 1)]  # v[4i+2j+k]
     paths = [(4, 6), (4, 5), (2, 6), (2, 3), (1, 5), (1, 3)]  # Kuhn: 0 → … → 7 through 2 corners
     cells = np.vstack([np.column_stack([v[0], v[p], v[q], v[7]]) for p, q in paths])
@@ -105,7 +111,10 @@ def permuted(problem: Problem, seed: int = 0) -> tuple[Problem, np.ndarray]:
     n = problem.mesh.n_nodes
     new_of_old = rng.permutation(n)
     old_of_new = np.argsort(new_of_old)
-    field = lambda v: v if v is None or np.ndim(v) == 1 else np.asarray(v)[old_of_new]
+
+    def field(v):
+        return v if v is None or np.ndim(v) == 1 else np.asarray(v)[old_of_new]
+
     mesh = problem.mesh
     cells = new_of_old[mesh.cells][rng.permutation(mesh.n_cells)]
 

@@ -130,7 +130,10 @@ def iterative_bounds(problem: Problem, displacement: np.ndarray, reference: np.n
 
     system = assemble(problem)
     K, b, _, free = skfem.condense(system.K, system.f, x=system.prescribed, D=system.constrained)
-    as_dofs = lambda u: np.bincount(system.dof_of_node.ravel(), weights=u.ravel(), minlength=len(system.f))
+
+    def as_dofs(u: np.ndarray) -> np.ndarray:
+        return np.bincount(system.dof_of_node.ravel(), weights=u.ravel(), minlength=len(system.f))
+
     u, u_ref = as_dofs(displacement)[free], as_dofs(reference)[free]
     lam_min = spla.eigsh(K, 1, sigma=0, which="LM", return_eigenvectors=False)[0]
     lam_max = spla.eigsh(K, 1, which="LA", return_eigenvectors=False)[0]

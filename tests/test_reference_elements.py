@@ -105,7 +105,10 @@ def test_tetrahedron_volume_sign_and_m_blocks():
     V = np.abs(tetrahedron.signed_volume(pts, cells))
     L = simplex.l_matrix(tetrahedron.gradients(pts, cells), V)
     M = simplex.m_matrix(L, 3)
-    outer = lambda x, y: np.einsum("ni,nj,n->nij", x, y, V)
+
+    def outer(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return np.einsum("ni,nj,n->nij", x, y, V)
+
     L_aa, L_bb, L_cc, L_ba, L_ca = outer(a, a), outer(b, b), outer(c, c), outer(b, a), outer(c, a)
     # the slides' blocks: M_aa = 2L_aa + L_bb + L_cc, M_ab = L_ba, M_ac = L_ca (1e-12 absolute)
     np.testing.assert_allclose(M[:, :4, :4], 2 * L_aa + L_bb + L_cc, atol=1e-12)

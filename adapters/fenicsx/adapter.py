@@ -154,8 +154,13 @@ class FenicsxRun:
         # Constants, not floats: the compiled forms do not depend on the material values.
         lam_c, mu_c, h_c = (dolfinx.fem.Constant(mesh, PETSc.ScalarType(x)) for x in (lam, mu, h))
         u, v = ufl.TrialFunction(self.V), ufl.TestFunction(self.V)
-        strain = lambda w: ufl.sym(ufl.grad(w))
-        stress = lambda w: lam_c * ufl.tr(strain(w)) * ufl.Identity(dim) + 2.0 * mu_c * strain(w)
+
+        def strain(w):
+            return ufl.sym(ufl.grad(w))
+
+        def stress(w):
+            return lam_c * ufl.tr(strain(w)) * ufl.Identity(dim) + 2.0 * mu_c * strain(w)
+
         a = h_c * ufl.inner(stress(u), strain(v)) * ufl.dx
         body = sum((np.broadcast_to(b.values, (dim,)) if np.ndim(b.values) == 1 else b.values
                     for b in problem.body_forces), np.zeros(dim))

@@ -52,7 +52,7 @@ def simplex_angles(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     gradients = barycentric_gradients(points, cells)
     unit = gradients / np.linalg.norm(gradients, axis=2, keepdims=True)
     pairs = list(combinations(range(cells.shape[1]), 2))
-    cosines = np.stack([-np.einsum("nd,nd->n", unit[:, k], unit[:, l]) for k, l in pairs], axis=1)
+    cosines = np.stack([-np.einsum("nd,nd->n", unit[:, i], unit[:, j]) for i, j in pairs], axis=1)
     return np.degrees(np.arccos(np.clip(cosines, -1.0, 1.0)))
 
 
