@@ -43,11 +43,4 @@ def load_adapter_class(name: str) -> type[Adapter]:
     return found
 
 
-def run_isolated(*args, **kwargs):
-    """See adapters.isolation.run_isolated."""
-    from .isolation import run_isolated as run
-
-    return run(*args, **kwargs)
-
-
-__all__ = ["ADAPTERS", "Adapter", "get_adapter", "load_adapter_class", "run_isolated"]
+__all__ = ["ADAPTERS", "Adapter", "get_adapter", "load_adapter_class"]

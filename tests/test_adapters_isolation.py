@@ -10,7 +10,8 @@ import time
 import numpy as np
 import pytest
 
-from adapters import get_adapter, run_isolated
+from adapters import get_adapter
+from adapters.isolation import run_isolated
 from adapters.skfem_adapter import SkfemAdapter
 
 # This module is imported by isolated children (for its broken adapters), where tests/ is

@@ -16,7 +16,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from adapters import get_adapter, run_isolated
+from adapters import get_adapter
+from adapters.isolation import run_isolated
 from adapters.mesh_maps import locate_facets
 from contracts.problem import build_problem
 from femcheck.cli import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, main
