@@ -41,7 +41,8 @@ def run_isolated(adapter: str, spec: dict, options: dict | None = None, timeout:
     level = int(args[1]) if len(args) > 1 and isinstance(args[1], int) else -1
     try:
         with tempfile.TemporaryDirectory(prefix="femcheck-") as folder:
-            return _run_child(adapter, spec, options or {}, timeout, n_ranks, Path(folder), case, level)
+            return _run_child(adapter, spec, options or {}, timeout, n_ranks, Path(folder), case,
+                              level)
     except Exception as error:  # a bad spec, an unwritable temp dir, a missing mpirun ...
         return failed(adapter, case, level, f"isolation error: {type(error).__name__}: {error}")
 
@@ -83,7 +84,8 @@ def _run_child(adapter, spec, options, timeout, n_ranks, folder: Path, case, lev
     env = worker_environment()
     if n_ranks > 1:
         command = ["mpirun", "-n", str(n_ranks), "--oversubscribe"] + command
-        env.update(OMP_NUM_THREADS="1", OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+        env.update(OMP_NUM_THREADS="1", OMPI_ALLOW_RUN_AS_ROOT="1",
+                   OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
     stderr_path = folder / "stderr.txt"
     start = time.perf_counter()
     with open(folder / "stdout.txt", "wb") as stdout, open(stderr_path, "wb") as stderr:
@@ -105,12 +107,14 @@ def _run_child(adapter, spec, options, timeout, n_ranks, folder: Path, case, lev
         try:
             solution = load_solution(out)
         except Exception as error:  # e.g. an object array, which is not read back (no pickles)
-            return failed(adapter, case, level, f"{adapter} returned a result that cannot be read back: "
+            return failed(adapter, case, level,
+                          f"{adapter} returned a result that cannot be read back: "
                           f"{type(error).__name__}: {error}")
         if returncode != 0 and solution.ok:
             solution.extra["exit_code"] = returncode
     else:
-        solution = failed(adapter, case, level, f"child {_describe_exit(returncode)} without a result"
+        solution = failed(adapter, case, level,
+                          f"child {_describe_exit(returncode)} without a result"
                           + _tail(stderr_path))
     solution.timings["wall"] = wall
     solution.n_ranks = n_ranks if solution.n_ranks == 1 else solution.n_ranks
@@ -172,7 +176,8 @@ class AdapterDescription:
     available_error: str = ""
 
 
-def describe_adapter(adapter: str, timeout: float, call_available: bool = True) -> AdapterDescription:
+def describe_adapter(adapter: str, timeout: float,
+                     call_available: bool = True) -> AdapterDescription:
     """Import ``adapter`` ("module:Class") in a child process and report what it is.
 
     Importing a user's module runs user code: a hang, a crash or an import error there
@@ -183,8 +188,9 @@ def describe_adapter(adapter: str, timeout: float, call_available: bool = True) 
 
     command = [sys.executable, "-m", "adapters.worker", "--describe", adapter]
     command += ["--available"] if call_available else []
-    child = subprocess.Popen(command, cwd=REPO_ROOT, env=worker_environment(), stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True, start_new_session=True)
+    child = subprocess.Popen(command, cwd=REPO_ROOT, env=worker_environment(),
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             start_new_session=True)
     timed_out = False
     try:
         stdout, stderr = child.communicate(timeout=timeout)
@@ -211,7 +217,8 @@ def describe_adapter(adapter: str, timeout: float, call_available: bool = True) 
         imported=True, name=records["name"], capabilities=frozenset(records["capabilities"]),
         own_can_solve=records["own_can_solve"], module_file=records.get("module_file", ""),
         framework_versions=records.get("framework_versions") or {},
-        available=tuple(available) if available else None, available_error=records.get("available_error", ""))
+        available=tuple(available) if available else None,
+        available_error=records.get("available_error", ""))
 
 
 class DescribedAdapter(Adapter):
@@ -232,7 +239,8 @@ class DescribedAdapter(Adapter):
 
     def available(self) -> tuple[bool, str]:
         if self.description.available_error:
-            raise AdapterCallFailed(f"{self.import_string}: available() raised {self.description.available_error}")
+            raise AdapterCallFailed(f"{self.import_string}: available() raised "
+                                    f"{self.description.available_error}")
         if self.description.available is None:
             raise AdapterCallFailed(f"{self.import_string}: available() did not return within "
                                     f"{self.timeout:g} s", status="timeout")

@@ -22,14 +22,17 @@ def locate_facets(candidates: np.ndarray, wanted: np.ndarray, n_nodes: int, grou
     candidate_keys = facet_keys(_as_rows(candidates), n_nodes)
     wanted_keys = facet_keys(_as_rows(wanted), n_nodes)
     if len(candidate_keys) == 0:  # e.g. an MPI rank that holds no cells
-        found, position, order = np.zeros(len(wanted_keys), bool), np.zeros(len(wanted_keys), int), np.zeros(1, int)
+        n_wanted = len(wanted_keys)
+        found, position, order = np.zeros(n_wanted, bool), np.zeros(n_wanted, int), np.zeros(1, int)
     else:
         order = np.argsort(candidate_keys)
-        position = np.minimum(np.searchsorted(candidate_keys, wanted_keys, sorter=order), len(order) - 1)
+        position = np.minimum(np.searchsorted(candidate_keys, wanted_keys, sorter=order),
+                              len(order) - 1)
         found = candidate_keys[order[position]] == wanted_keys
     if require_all and not found.all():
         missing = np.asarray(wanted)[np.flatnonzero(~found)[0]]
-        raise ValueError(f"boundary group {group!r}: facet with nodes {missing.tolist()} is not a mesh facet")
+        raise ValueError(f"boundary group {group!r}: facet with nodes {missing.tolist()} is not "
+                         "a mesh facet")
     return np.sort(order[position[found]])
 
 

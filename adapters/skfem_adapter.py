@@ -192,7 +192,8 @@ class SkfemAdapter(Adapter):
 
         start = time.perf_counter()
         system = assemble(problem, plane=options.get("plane"), mesh=mesh)
-        A, b, x, free = skfem.condense(system.K, system.f, x=system.prescribed, D=system.constrained)
+        A, b, x, free = skfem.condense(system.K, system.f, x=system.prescribed,
+                                       D=system.constrained)
         timings["assembly"] = time.perf_counter() - start
 
         start = time.perf_counter()

@@ -100,7 +100,8 @@ HEADER = ("| code | ranks (mesh) | dofs | wall s | mesh s | assembly s | solve s
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--max-dofs", type=float, default=1.1e6, help="largest level to run")
-    parser.add_argument("--rtol", type=float, default=1e-8, help="CG relative residual of both codes")
+    parser.add_argument("--rtol", type=float, default=1e-8,
+                        help="CG relative residual of both codes")
     parser.add_argument("--timeout", type=float, default=900.0, help="seconds per run")
     args = parser.parse_args(argv)
     print(f"cantilever3d, CG to rtol {args.rtol:g}: fenicsx cg+gamg on 2 ranks, reference "

@@ -86,7 +86,8 @@ def tip_deflection(*, L: float, D: float, E: float, nu: float, P: float,
     return P * L**3 / (3 * E * I) + (4 + 5 * nu) * P * D**2 * L / (24 * E * I)
 
 
-def beam_rectangle(level: int, L: float, D: float, ny0: int, diagonal: str) -> tuple[Mesh, int, int]:
+def beam_rectangle(level: int, L: float, D: float, ny0: int,
+                   diagonal: str) -> tuple[Mesh, int, int]:
     """[0, L] × [−D/2, D/2] with ny = ny0·2^ℓ cells across the depth, round(L/D·ny) along;
     returns (mesh, nx, ny).
 

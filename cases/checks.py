@@ -45,8 +45,10 @@ def _orders(finest: int, why: str) -> list[CaseCheck]:
     band = "rate band ±0.1: separates order 2 from 1.5 and 1 from 0.5 " + why
     return [
         CaseCheck("order:l2_error", 2.0, "analytic", 0.1, 0.0, f"P1: O(h²) in L2; {band}", finest),
-        CaseCheck("order:h1_error", 1.0, "analytic", 0.1, 0.0, f"P1: O(h) in the H1 seminorm; {band}", finest),
-        CaseCheck("order:energy_error", 1.0, "analytic", 0.1, 0.0, f"P1: O(h) in the energy norm; {band}", finest),
+        CaseCheck("order:h1_error", 1.0, "analytic", 0.1, 0.0,
+                  f"P1: O(h) in the H1 seminorm; {band}", finest),
+        CaseCheck("order:energy_error", 1.0, "analytic", 0.1, 0.0,
+                  f"P1: O(h) in the energy norm; {band}", finest),
     ]
 
 
@@ -62,7 +64,8 @@ CASE_CHECKS: dict[str, list[CaseCheck]] = {
     "patch3d": [_patch_exact(3)],
     "tetrahedron": [
         CaseCheck("l2_relative_error", 0.0, "analytic", atol=1e-10, rtol=0.0,
-                  reason="the rollers-and-pressure tetrahedron has a linear exact field: exact up to round-off"),
+                  reason="the rollers-and-pressure tetrahedron has a linear exact field: "
+                         "exact up to round-off"),
     ],
     "manufactured2d": _orders(3, "(levels fitted: the finest 3; the coarsest are pre-asymptotic)"),
     # 16³·6 tets is the finest level the default suite affords; only the finest pair of

@@ -216,7 +216,8 @@ def perturb(mesh: Mesh, fraction: float, seed: int = 0, min_ratio: float = 0.1) 
         return mesh
     points, cells = mesh.points, mesh.cells
     rng = np.random.default_rng(seed)
-    step = rng.uniform(-1.0, 1.0, size=points.shape) * (fraction * node_sizes(points, cells))[:, None]
+    largest_step = fraction * node_sizes(points, cells)
+    step = rng.uniform(-1.0, 1.0, size=points.shape) * largest_step[:, None]
     step[np.unique(boundary_facets(cells, len(points)))] = 0.0
     original = signed_measures(points, cells)
     for _ in range(60):  # each pass halves the offending steps; 2^-60 is below round-off
@@ -296,8 +297,9 @@ class BoxRecipe:
             | (ijk > counts).any(axis=1)
         if bad.any():
             first = int(np.argmax(bad))
+            grid = "×".join(map(str, self.counts))
             raise ValueError(f"point {np.asarray(x)[first].tolist()} is not a node of the "
-                             f"{'×'.join(map(str, self.counts))} grid of box {self.lower}–{self.upper}")
+                             f"{grid} grid of box {self.lower}–{self.upper}")
         return ijk[:, 0] + (counts[0] + 1) * (ijk[:, 1] + (counts[1] + 1) * ijk[:, 2])
 
 

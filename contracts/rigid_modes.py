@@ -138,4 +138,5 @@ def describe_motions(null_space: np.ndarray, names: list[str], tol: float = 1e-6
     return words
 
 
-__all__ = ["describe_motions", "free_rigid_body_motions", "rigid_body_mode_names", "rigid_body_modes"]
+__all__ = ["describe_motions", "free_rigid_body_motions", "rigid_body_mode_names",
+           "rigid_body_modes"]

@@ -154,5 +154,5 @@ def _jsonable(value):
     return str(value)
 
 
-__all__ = ["Solution", "SolverInfo", "Status", "atomic_write", "failed", "load_solution", "peak_memory_mb",
-           "save_solution"]
+__all__ = ["Solution", "SolverInfo", "Status", "atomic_write", "failed", "load_solution",
+           "peak_memory_mb", "save_solution"]

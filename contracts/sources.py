@@ -26,7 +26,8 @@ def file_sha256(path: str | Path) -> str:
 def _installed_roots() -> tuple[Path, ...]:
     """Folders of the Python installation and its installed packages."""
     paths = sysconfig.get_paths()
-    roots = [paths[name] for name in ("stdlib", "platstdlib", "purelib", "platlib") if name in paths]
+    roots = [paths[name] for name in ("stdlib", "platstdlib", "purelib", "platlib")
+             if name in paths]
     roots += site.getsitepackages() + [site.getusersitepackages()]
     return tuple(Path(root).resolve() for root in roots)
 

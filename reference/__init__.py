@@ -1,7 +1,8 @@
 """The reference oracle: a hand-written P1 linear-elasticity solver in the slides' notation.
 
-It implements the slides' formulation (../shared/FORMULATION.md beside the checkout) (Hirai's triangles and tetrahedra, the ETH rod,
-Lagrange-multiplier and elimination Dirichlet conditions), vectorised over elements.
+It implements the slides' formulation (../shared/FORMULATION.md beside the checkout: Hirai's
+triangles and tetrahedra, the ETH rod, Lagrange-multiplier and elimination Dirichlet
+conditions), vectorised over elements.
 
 Public API:
     solve(problem, dirichlet="lagrange", solver="auto", rtol=1e-10) -> Solution

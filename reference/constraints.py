@@ -46,7 +46,8 @@ def constrained_dofs(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
     mismatch = np.abs(all_values - other) > 1e-12 * np.maximum(np.abs(all_values), np.abs(other))
     if np.any(mismatch):
         dof = int(all_dofs[np.argmax(mismatch)])
-        raise ValueError(f"conflicting Dirichlet values at node {dof // dim}, component {dof % dim}")
+        raise ValueError(f"conflicting Dirichlet values at node {dof // dim}, "
+                         f"component {dof % dim}")
     return unique, unique_values
 
 

@@ -84,7 +84,8 @@ class BaumgarteAcceleration:
     def __call__(self, t: float, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s, n = self.system, self.system.n_dofs
         forces = -(s.K @ u) - s.damping_force(v) + _load_factor(self.schedule, t) * s.f
-        drift = 2 * self.alpha * v[s.constrained] + self.alpha**2 * (u[s.constrained] - s.prescribed)
+        fixed = s.constrained
+        drift = 2 * self.alpha * v[fixed] + self.alpha**2 * (u[fixed] - s.prescribed)
         x = self._lu.solve(np.concatenate([forces, self.scale * drift]))
         reactions = np.zeros(n)
         reactions[s.constrained] = self.scale * x[n:]

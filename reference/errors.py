@@ -62,5 +62,6 @@ def error_norms(problem: Problem, displacement: np.ndarray, degree: int = 6) -> 
         totals["energy"] += factor * float(np.sum(jxw * _energy_density(strain_e, problem)))
         totals["l2_exact"] += float(np.sum(jxw * np.sum(u_exact**2, axis=-1)))
         totals["h1_exact"] += float(np.sum(jxw * np.sum(grad_exact**2, axis=(-1, -2))))
-        totals["energy_exact"] += factor * float(np.sum(jxw * _energy_density(strain_exact, problem)))
+        energy_density = _energy_density(strain_exact, problem)
+        totals["energy_exact"] += factor * float(np.sum(jxw * energy_density))
     return {name: float(np.sqrt(value)) for name, value in totals.items()}

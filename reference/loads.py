@@ -37,9 +37,11 @@ def nodal_loads(problem: Problem) -> np.ndarray:
     for traction in problem.tractions:  # loops over load records, not elements
         facets = np.asarray(mesh.boundaries[traction.boundary], dtype=np.int64)
         facets = facets.reshape(facets.shape[0], -1)
-        force += factor * _integrate_p1(mesh.points, facets, nodal_field(traction.values, n, dim), n)
+        values = nodal_field(traction.values, n, dim)
+        force += factor * _integrate_p1(mesh.points, facets, values, n)
     for body in problem.body_forces:
-        force += factor * _integrate_p1(mesh.points, mesh.cells, nodal_field(body.values, n, dim), n)
+        values = nodal_field(body.values, n, dim)
+        force += factor * _integrate_p1(mesh.points, mesh.cells, values, n)
     for load in problem.point_loads:
         force[load.node] += np.asarray(load.force, dtype=float)
     return force

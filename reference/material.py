@@ -32,7 +32,8 @@ def effective_lame(material: Material) -> tuple[float, float]:
     if material.plane == "stress":
         return plane_stress_lambda(lam, mu), mu
     if material.plane not in (None, "strain"):
-        raise ValueError(f"Material.plane must be 'strain', 'stress' or None, got {material.plane!r}")
+        raise ValueError(f"Material.plane must be 'strain', 'stress' or None, "
+                         f"got {material.plane!r}")
     return lam, mu
 
 

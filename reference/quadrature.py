@@ -24,7 +24,8 @@ def _gauss_jacobi_01(n: int, alpha: int) -> tuple[np.ndarray, np.ndarray]:
 
 @lru_cache(maxsize=None)
 def simplex_rule(dim: int, degree: int) -> tuple[np.ndarray, np.ndarray]:
-    """(barycentric (q, dim+1), weights (q,)) exact for polynomials of ``degree`` on a dim-simplex."""
+    """(barycentric (q, dim+1), weights (q,)) exact for polynomials of ``degree`` on a
+    dim-simplex."""
     n = max(1, (degree + 2) // 2)  # 2n − 1 ≥ degree
     rules = [_gauss_jacobi_01(n, dim - 1 - axis) for axis in range(dim)]
     grids = np.meshgrid(*[r[0] for r in rules], indexing="ij")

@@ -12,6 +12,7 @@ from itertools import permutations
 
 import numpy as np
 
+from contracts.geometry import signed_measures
 from contracts.problem import Mesh
 
 
@@ -69,13 +70,15 @@ def rectangle_mesh(nx: int, ny: int, lengths: tuple[float, float] = (1.0, 1.0),
     cells = np.concatenate([np.column_stack([p00, p10, p11]), np.column_stack([p00, p11, p01])])
     spacing = np.array(lengths) / np.array([nx, ny])
     points = _jitter(points, spacing, lengths, jitter, seed)
-    groups = _groups(points, boundary_facets(cells), lengths, [("left", "right"), ("bottom", "top")])
+    groups = _groups(points, boundary_facets(cells), lengths,
+                     [("left", "right"), ("bottom", "top")])
     return Mesh(points, cells, groups, diagonal="right")
 
 
 def box_mesh(nx: int, ny: int, nz: int, lengths: tuple[float, float, float] = (1.0, 1.0, 1.0),
              jitter: float = 0.0, seed: int = 0) -> Mesh:
-    """nx×ny×nz cubes, each cut into 6 tetrahedra around its main diagonal (Kuhn), positive volume."""
+    """nx×ny×nz cubes, each cut into 6 tetrahedra around its main diagonal (Kuhn), positive
+    volume."""
     points = _grid((nx, ny, nz), lengths)
     node = np.arange(points.shape[0]).reshape(nx + 1, ny + 1, nz + 1)
     origin = node[:-1, :-1, :-1].ravel()
@@ -87,13 +90,11 @@ def box_mesh(nx: int, ny: int, nz: int, lengths: tuple[float, float, float] = (1
             path.append(path[-1] + stride[axis])
         tets.append(np.column_stack(path))
     cells = np.concatenate(tets)
-    x = points[cells]
-    volume = np.einsum("nd,nd->n", x[:, 1] - x[:, 0], np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 0]))
+    volume = signed_measures(points, cells)
     cells[volume < 0] = cells[volume < 0][:, [0, 2, 1, 3]]  # swap two nodes: positive volume
     spacing = np.array(lengths) / np.array([nx, ny, nz])
     points = _jitter(points, spacing, lengths, jitter, seed)
-    x = points[cells]
-    volume = np.einsum("nd,nd->n", x[:, 1] - x[:, 0], np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 0]))
+    volume = signed_measures(points, cells)
     if np.any(volume <= 0):
         raise ValueError(f"jitter={jitter} inverted tetrahedron {int(np.argmin(volume))}; use less")
     groups = _groups(points, boundary_facets(cells), lengths,

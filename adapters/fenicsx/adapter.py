@@ -63,8 +63,8 @@ class FenicsxAdapter(Adapter):
     })
 
     def available(self) -> tuple[bool, str]:
-        for module, framework in (("dolfinx", "dolfinx"), ("petsc4py", "petsc4py"), ("mpi4py", "mpi4py")):
-            ok, reason = module_available(module, framework)
+        for module in ("dolfinx", "petsc4py", "mpi4py"):
+            ok, reason = module_available(module, module)
             if not ok:
                 return ok, reason
         return True, ""
@@ -107,7 +107,8 @@ class FenicsxRun:
             self.source = ArrayMesh(self.problem, self.comm)
         else:
             self.source = NativeBox(self.problem, recipe, self.comm)
-        self.mesh, self.V, self.node_of_dof = self.source.mesh, self.source.V, self.source.node_of_dof
+        source = self.source
+        self.mesh, self.V, self.node_of_dof = source.mesh, source.V, source.node_of_dof
         self.n_owned = compat.owned_dof_blocks(self.V)
         self.facet_tags = self.tag_traction_facets()
 
@@ -195,7 +196,8 @@ class FenicsxRun:
                 if bc.values is not None:
                     self.prescribed.x.array[dofs] = nodal_field(bc.values, n_nodes, bs)[nodes, c]
                 constrained.append(dofs)
-        self.constrained = np.unique(np.concatenate(constrained)) if constrained else np.zeros(0, np.int32)
+        self.constrained = (np.unique(np.concatenate(constrained)) if constrained
+                            else np.zeros(0, np.int32))
         return compat.dirichletbc(self.prescribed, self.constrained, self.V)
 
     def load_vector(self, lifted: bool = False):
@@ -211,8 +213,9 @@ class FenicsxRun:
         owned_nodes = self.node_of_dof[: self.n_owned]
         with b.localForm() as local:
             for point in self.problem.point_loads:
+                dim = self.problem.dim
                 for block in np.flatnonzero(owned_nodes == point.node):  # at most one block
-                    local.array[self.problem.dim * block: self.problem.dim * (block + 1)] += point.force
+                    local.array[dim * block: dim * (block + 1)] += point.force
         if lifted:
             compat.set_bc(b, self.bcs)
         return b
@@ -311,7 +314,8 @@ class FenicsxRun:
             owned_u = self.uh.x.array[: n_owned * dim].reshape(-1, dim)
             solution.extra["probes"] = self.source.probe_values(owned_u, n_owned, self.comm)
         if self.comm.rank == 0:
-            solution.displacement, solution.reactions = in_input_order(gathered, self.problem.mesh.n_nodes, dim)
+            solution.displacement, solution.reactions = in_input_order(
+                gathered, self.problem.mesh.n_nodes, dim)
         return solution
 
 
@@ -374,7 +378,8 @@ class NativeBox:
 
         if group not in self._facets:
             axis, value = self.recipe.side_plane(self.recipe.groups[group])
-            self._facets[group] = compat.boundary_facets_on_plane(self.mesh, axis, value, self.tolerance)
+            self._facets[group] = compat.boundary_facets_on_plane(self.mesh, axis, value,
+                                                                  self.tolerance)
         return self._facets[group]
 
     def blocks(self, group: str) -> np.ndarray:
@@ -453,7 +458,8 @@ def in_input_order(gathered, n_nodes: int, dim: int) -> tuple[np.ndarray, np.nda
     """Displacement and reactions from every rank's owned (nodes, u, r), in input node order."""
     nodes = np.concatenate([g[0] for g in gathered])
     if not np.array_equal(np.sort(nodes), np.arange(n_nodes)):
-        raise RuntimeError(f"dolfinx dof map covers {np.unique(nodes).size} of {n_nodes} nodes once each")
+        raise RuntimeError(f"dolfinx dof map covers {np.unique(nodes).size} of {n_nodes} nodes "
+                           "once each")
     displacement, reactions = np.empty((n_nodes, dim)), np.empty((n_nodes, dim))
     displacement[nodes] = np.concatenate([g[1] for g in gathered])
     reactions[nodes] = np.concatenate([g[2] for g in gathered])
@@ -463,7 +469,8 @@ def in_input_order(gathered, n_nodes: int, dim: int) -> tuple[np.ndarray, np.nda
 def converged_reason_name(reason: int) -> str:
     from petsc4py import PETSc
 
-    names = {value: name for name, value in vars(PETSc.KSP.ConvergedReason).items() if isinstance(value, int)}
+    names = {value: name for name, value in vars(PETSc.KSP.ConvergedReason).items()
+             if isinstance(value, int)}
     return f"{names.get(reason, 'UNKNOWN')} ({reason})"
 
 

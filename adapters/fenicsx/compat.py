@@ -44,7 +44,8 @@ def create_mesh(comm, cells: np.ndarray, points: np.ndarray):
 
         domain = ufl.Mesh(basix.ufl.element("Lagrange", cell_name, 1, shape=(gdim,)))
     else:
-        domain = ufl.Mesh(ufl.VectorElement("Lagrange", ufl.Cell(cell_name, geometric_dimension=gdim), 1))
+        cell = ufl.Cell(cell_name, geometric_dimension=gdim)
+        domain = ufl.Mesh(ufl.VectorElement("Lagrange", cell, 1))
     return dolfinx.mesh.create_mesh(comm, cells.astype(np.int64), points, domain)
 
 
@@ -115,14 +116,16 @@ def facets_as_input_nodes(mesh) -> np.ndarray:
     cell_nodes = cell_rows(mesh.geometry.dofmap, n_per_cell)
     n_vertices = mesh.topology.index_map(0).size_local + mesh.topology.index_map(0).num_ghosts
     node_of_vertex = np.empty(n_vertices, dtype=np.int64)
-    node_of_vertex[cell_vertices] = np.asarray(mesh.geometry.input_global_indices, dtype=np.int64)[cell_nodes]
+    input_nodes = np.asarray(mesh.geometry.input_global_indices, dtype=np.int64)
+    node_of_vertex[cell_vertices] = input_nodes[cell_nodes]
     facet_vertices = cell_rows(mesh.topology.connectivity(tdim - 1, 0), tdim)
     return node_of_vertex[facet_vertices]
 
 
 def meshtags(mesh, dim: int, indices: np.ndarray, values: np.ndarray):
     order = np.argsort(indices)
-    return dolfinx.mesh.meshtags(mesh, dim, indices[order].astype(np.int32), values[order].astype(np.int32))
+    return dolfinx.mesh.meshtags(mesh, dim, indices[order].astype(np.int32),
+                                 values[order].astype(np.int32))
 
 
 def owned_facets(mesh) -> int:

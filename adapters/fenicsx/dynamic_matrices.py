@@ -86,11 +86,13 @@ def assemble_matrices(problem: Problem, damping=None) -> DynamicSystem:
     C = None
     if damping is not None:
         viscous = assembled_run(viscous_problem(problem, damping))
-        C = in_node_major(petsc_to_csr(compat.assemble_matrix(viscous.a)), node_major_order(viscous))
+        C = in_node_major(petsc_to_csr(compat.assemble_matrix(viscous.a)),
+                          node_major_order(viscous))
     dofs, values = constrained_in_node_major(run.constrained,
                                              run.prescribed.x.array[run.constrained], order)
-    return DynamicSystem(framework="fenicsx", dim=problem.dim, K=K, M=M, M_lumped=row_sum_lumping(M),
-                         C=C, f=run.f.array[order].copy(), constrained=dofs, prescribed=values)
+    return DynamicSystem(framework="fenicsx", dim=problem.dim, K=K, M=M,
+                         M_lumped=row_sum_lumping(M), C=C, f=run.f.array[order].copy(),
+                         constrained=dofs, prescribed=values)
 
 
 def natural_frequencies(problem: Problem, n_modes: int = 3, mass: str = "consistent",
