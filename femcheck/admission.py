@@ -39,7 +39,8 @@ def admit(solution: object, problem: Problem, adapter: str) -> Solution:
     try:
         check_solution(solution, problem)
     except Inadmissible as error:
-        return failed(adapter, problem.name, problem.level, f"{adapter} returned an invalid result: {error}")
+        return failed(adapter, problem.name, problem.level,
+                      f"{adapter} returned an invalid result: {error}")
     return solution
 
 
@@ -57,23 +58,29 @@ def check_solution(solution: object, problem: Problem) -> None:
         raise Inadmissible(f"a Solution for case {solution.case!r} level {solution.level}, "
                            f"expected case {problem.name!r} level {problem.level}")
     shape = (problem.mesh.n_nodes, problem.dim)
-    solution.displacement = _nodal_field("displacement", solution.displacement, shape, required=True)
+    solution.displacement = _nodal_field("displacement", solution.displacement, shape,
+                                         required=True)
     solution.reactions = _nodal_field("reactions", solution.reactions, shape, required=False)
     for name in ("strain_energy", "external_work"):
         _finite_number(name, getattr(solution, name))
     _energy_not_negative(solution.strain_energy, solution.external_work)
     if solution.solver is not None and not isinstance(solution.solver, SolverInfo):
-        raise Inadmissible(f"solver is a {type(solution.solver).__name__}, expected a SolverInfo or None")
+        raise Inadmissible(f"solver is a {type(solution.solver).__name__}, "
+                           "expected a SolverInfo or None")
     if not isinstance(solution.timings, dict) or not all(
-            isinstance(seconds, (int, float)) and math.isfinite(seconds) for seconds in solution.timings.values()):
-        raise Inadmissible(f"timings {solution.timings!r}, expected a dict of finite seconds per phase")
+            isinstance(seconds, (int, float)) and math.isfinite(seconds)
+            for seconds in solution.timings.values()):
+        raise Inadmissible(f"timings {solution.timings!r}, "
+                           "expected a dict of finite seconds per phase")
 
 
-def _nodal_field(name: str, values: object, shape: tuple[int, int], required: bool) -> np.ndarray | None:
+def _nodal_field(name: str, values: object, shape: tuple[int, int],
+                 required: bool) -> np.ndarray | None:
     """``values`` as a float array of ``shape``; None allowed unless ``required``."""
     if values is None:
         if required:
-            raise Inadmissible(f"status 'ok' but no {name}, expected an array of shape {shape} (n_nodes, dim)")
+            raise Inadmissible(f"status 'ok' but no {name}, "
+                               f"expected an array of shape {shape} (n_nodes, dim)")
         return None
     array = np.asarray(values)
     if array.dtype.kind not in "iuf":
@@ -84,8 +91,8 @@ def _nodal_field(name: str, values: object, shape: tuple[int, int], required: bo
     bad = ~np.isfinite(array).all(axis=1)
     if bad.any():
         node = int(np.flatnonzero(bad)[0])
-        raise Inadmissible(f"{name} is not finite at {int(bad.sum())} node(s), first at node {node}: "
-                           f"{array[node].tolist()}")
+        raise Inadmissible(f"{name} is not finite at {int(bad.sum())} node(s), "
+                           f"first at node {node}: {array[node].tolist()}")
     # Norms and differences square the values: beyond this they overflow to inf and no
     # comparison, error norm or tolerance is meaningful.
     limit = math.sqrt(np.finfo(float).max / max(array.size, 1))
@@ -111,8 +118,9 @@ def _energy_not_negative(strain_energy: float | None, external_work: float | Non
         return
     scale = abs(external_work) if external_work is not None else 0.0
     if -strain_energy > ENERGY_ROUNDOFF * scale:
-        raise Inadmissible(f"strain_energy = {strain_energy!r} < 0 (beyond round-off {ENERGY_ROUNDOFF:g} "
-                           f"× |external work| = {ENERGY_ROUNDOFF * scale:.3g}); "
+        raise Inadmissible(f"strain_energy = {strain_energy!r} < 0 "
+                           f"(beyond round-off {ENERGY_ROUNDOFF:g} × |external work| = "
+                           f"{ENERGY_ROUNDOFF * scale:.3g}); "
                            "½uᵀKu of an elastic body is ≥ 0")
 
 

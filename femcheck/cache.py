@@ -108,7 +108,8 @@ def problem_digest(problem: Problem) -> str:
     return _last_problem[1]
 
 
-def solve_key(adapter: str, problem: Problem, options: dict, n_ranks: int, versions: dict[str, str]) -> str:
+def solve_key(adapter: str, problem: Problem, options: dict, n_ranks: int,
+              versions: dict[str, str]) -> str:
     """The cache key of one solve: what the solver receives, how, and which libraries."""
     return content_digest({
         "adapter": adapter, "problem": problem_digest(problem), "options": options,
@@ -178,7 +179,8 @@ def norms_key(solution_key: str, problem: Problem, displacement: np.ndarray) -> 
 
 
 def _record_digest(key: str, values: dict) -> str:
-    return hashlib.sha256(json.dumps({"key": key, "values": values}, sort_keys=True).encode()).hexdigest()
+    record = json.dumps({"key": key, "values": values}, sort_keys=True)
+    return hashlib.sha256(record.encode()).hexdigest()
 
 
 # ---------------------------------------------------------------- the cache
@@ -208,8 +210,9 @@ class ResultCache:
         """Say once on stderr that nothing is cached: the run goes on, its results are kept."""
         if not self._warned:
             self._warned = True
-            sys.stderr.write(f"femcheck: warning: the result cache {self.directory} cannot be written "
-                             f"({type(error).__name__}: {error}); results are kept but not cached\n")
+            sys.stderr.write(f"femcheck: warning: the result cache {self.directory} cannot be "
+                             f"written ({type(error).__name__}: {error}); results are kept but "
+                             "not cached\n")
 
     def get(self, key: str, problem: Problem) -> Solution | None:
         """The stored Solution of ``key`` if it is intact and its code is unchanged, else None."""
@@ -222,10 +225,12 @@ class ResultCache:
         entry = solution.extra.get("cache_entry", {})
         u = solution.displacement
         intact = (
-            solution.ok and entry.get("key") == key and entry.get("problem") == problem_digest(problem)
+            solution.ok and entry.get("key") == key
+            and entry.get("problem") == problem_digest(problem)
             and u is not None and u.shape == (problem.mesh.n_nodes, problem.dim)
             and entry.get("displacement") == content_digest(u)
-            and isinstance(solution.extra.get("code_manifest"), dict) and solution.extra["code_manifest"]
+            and isinstance(solution.extra.get("code_manifest"), dict)
+            and solution.extra["code_manifest"]
         )
         if not intact or changed_source(solution.extra["code_manifest"]) is not None:
             return None
@@ -270,7 +275,8 @@ class ResultCache:
             return
         record = json.dumps({"key": key, "values": values, "digest": _record_digest(key, values)})
         try:
-            atomic_write(self._derived_path(key, name), lambda stream: stream.write(record.encode()))
+            atomic_write(self._derived_path(key, name),
+                         lambda stream: stream.write(record.encode()))
         except OSError as error:
             self._warn_unwritable(error)
 
@@ -290,6 +296,7 @@ class ResultCache:
         if not self.enabled:
             return
         try:
-            atomic_write(self.plot_directory / f"{digest}.png", lambda stream: stream.write(path.read_bytes()))
+            atomic_write(self.plot_directory / f"{digest}.png",
+                         lambda stream: stream.write(path.read_bytes()))
         except OSError as error:
             self._warn_unwritable(error)

@@ -40,8 +40,8 @@ def condition_estimate(problem: Problem) -> float | None:
         return None
     K = free_stiffness(problem)
     lu = spla.splu(K)
-    inverse = spla.LinearOperator(K.shape, matvec=lu.solve, rmatvec=lambda x: lu.solve(x, trans="T"),
-                                  dtype=float)
+    inverse = spla.LinearOperator(K.shape, matvec=lu.solve,
+                                  rmatvec=lambda x: lu.solve(x, trans="T"), dtype=float)
     # onenormest starts from random vectors: seed it (and restore the caller's generator)
     # so the same problem always gets the same tolerance; t = 4 columns make the lower
     # bound tighter than the default 2.
@@ -57,7 +57,8 @@ def roundoff_tolerance(problem: Problem) -> tuple[float, str]:
     """max(1e-10, ε·κ₁(K_ff)) and the reason, for differences between direct solves."""
     kappa = condition_estimate(problem)
     if kappa is None:
-        return ROUND_OFF, f"direct solves agree to round-off (κ not estimated above {MAX_DOFS} dofs)"
+        return ROUND_OFF, ("direct solves agree to round-off "
+                           f"(κ not estimated above {MAX_DOFS} dofs)")
     bound = np.finfo(float).eps * kappa
     if bound <= ROUND_OFF:
         return ROUND_OFF, f"direct solves agree to round-off (ε·κ₁ = {bound:.1e} ≤ 1e-10)"

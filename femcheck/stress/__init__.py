@@ -35,11 +35,15 @@ from .study_page import display, write_report
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``femcheck stress``."""
-    parser.add_argument("--studies", help=f"comma-separated studies (default: all): {', '.join(STUDIES)}")
+    parser.add_argument("--studies",
+                        help=f"comma-separated studies (default: all): {', '.join(STUDIES)}")
     parser.add_argument("--size", choices=tuple(SIZES), default="default",
-                        help="problem sizes: 'tiny' runs in seconds (for tests), 'default' in about a minute")
-    parser.add_argument("--report-dir", type=Path, help="report folder (default: reports/stress-<timestamp>)")
-    parser.add_argument("--quiet", action="store_true", help="print only the verdict, not the tables")
+                        help="problem sizes: 'tiny' runs in seconds (for tests), "
+                             "'default' in about a minute")
+    parser.add_argument("--report-dir", type=Path,
+                        help="report folder (default: reports/stress-<timestamp>)")
+    parser.add_argument("--quiet", action="store_true",
+                        help="print only the verdict, not the tables")
 
 
 def run(args: argparse.Namespace) -> int:

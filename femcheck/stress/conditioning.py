@@ -38,7 +38,8 @@ def box_problem(nx: int, ny: int | None = None, *, width: float = 1.0, nu: float
     from cases.meshes import rectangle, with_groups
 
     ny = nx if ny is None else ny
-    mesh = with_groups(rectangle(nx, ny, 0.0, width, 0.0, 1.0, diagonal=diagonal), boundary="boundary")
+    mesh = with_groups(rectangle(nx, ny, 0.0, width, 0.0, 1.0, diagonal=diagonal),
+                       boundary="boundary")
     return Problem(name="box", level=0, mesh=mesh, material=Material(E=E, nu=nu, plane="strain"),
                    dirichlet=(Dirichlet("boundary", (0, 1)),),
                    body_forces=(BodyForce(np.array([0.0, -1.0])),),
@@ -91,8 +92,10 @@ def conditioning_study(sizes=(4, 8, 16, 32), nus=(0.3, 0.45, 0.49, 0.499, 0.4999
     series += [("nu", nu, dict(nx=n, nu=nu)) for nu in nus]
     series += [("nu-crossed", nu, dict(nx=n, nu=nu, diagonal="crossed")) for nu in nus]
     series += [("aspect-domain", a, dict(nx=n, width=float(a))) for a in aspects]
-    series += [("aspect-cells", a, dict(nx=n, ny=a * n)) for a in aspects if a * n * n <= MAX_STRETCHED_CELLS]
-    return pd.DataFrame([{"series": name, "parameter": value, **conditioning_row(box_problem(**kwargs))}
+    series += [("aspect-cells", a, dict(nx=n, ny=a * n)) for a in aspects
+               if a * n * n <= MAX_STRETCHED_CELLS]
+    return pd.DataFrame([{"series": name, "parameter": value,
+                          **conditioning_row(box_problem(**kwargs))}
                          for name, value, kwargs in series])
 
 

@@ -61,7 +61,8 @@ def stream_problem(n: int, nu: float, E: float = 1.0, diagonal: str = "right") -
     from cases.meshes import node_at, rectangle, with_groups
 
     if n % 4:
-        raise ValueError(f"stream_problem: n = {n} must be a multiple of 4 (a node at {STREAM_PROBE})")
+        raise ValueError(f"stream_problem: n = {n} must be a multiple of 4 "
+                         f"(a node at {STREAM_PROBE})")
     mesh = with_groups(rectangle(n, n, diagonal=diagonal), boundary="boundary")
     _, mu = lame(E, nu, "strain")
     return Problem(
@@ -70,7 +71,8 @@ def stream_problem(n: int, nu: float, E: float = 1.0, diagonal: str = "right") -
         body_forces=(BodyForce(stream_body_force(mesh.points, mu)),),
         exact=ExactSolution(stream_displacement, stream_gradient),
         probes={"ux": Probe(node_at(mesh.points, STREAM_PROBE), 0)},
-        description=f"divergence-free u = curl ψ on {n}×{n} cells ({diagonal}), plane strain ν={nu}")
+        description=f"divergence-free u = curl ψ on {n}×{n} cells ({diagonal}), "
+                    f"plane strain ν={nu}")
 
 
 def displacement_fraction(problem: Problem, probe: str) -> dict[str, float]:

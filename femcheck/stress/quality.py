@@ -142,7 +142,8 @@ def cap_mesh(n: int, ratio: int) -> Mesh:
     for parity, (low, high) in enumerate(((even, odd), (odd, even))):
         strips = np.arange(parity, rows, 2)  # the strips whose lower row has this parity
         local = _zipper(low, high)
-        offset = np.where(local < low.size, 0, starts[strips + 1, None, None] - starts[strips, None, None] - low.size)
+        upper_start = starts[strips + 1, None, None] - starts[strips, None, None]
+        offset = np.where(local < low.size, 0, upper_start - low.size)
         cells.append((starts[strips, None, None] + local[None] + offset).reshape(-1, 3))
     cells = orient(points, np.vstack(cells))
     return Mesh(points, cells, {"boundary": side_groups(points, cells)["boundary"]}, "caps")
@@ -203,6 +204,7 @@ def quality_study(n: int = 8, ratios=(1, 2, 4, 8, 16), perturbations=(0.0, 0.15,
         rows.append(_row("caps", ratio, cap_mesh(n, ratio)))
     for pattern in ("kuhn", "five"):
         for fraction in perturbations:
-            mesh = build("manufactured3d", tet_level, pattern=pattern, perturb=fraction, seed=3).mesh
+            mesh = build("manufactured3d", tet_level, pattern=pattern, perturb=fraction,
+                         seed=3).mesh
             rows.append(_row(f"tets-{pattern}", fraction, mesh))
     return pd.DataFrame(rows)

@@ -38,7 +38,8 @@ CONFLICT = 1.01  # a second Dirichlet condition prescribing 1 % more
 
 
 def scaled_problem(problem: Problem, length: float, modulus: float, stress: float = 1.0) -> Problem:
-    """The Problem in units where lengths are × ``length``, E × ``modulus``, stresses × ``stress``."""
+    """The Problem in units where lengths are × ``length``, E × ``modulus``, stresses
+    × ``stress``."""
     dim = problem.dim
     displacement = stress * length / modulus
     exact = problem.exact
@@ -52,7 +53,8 @@ def scaled_problem(problem: Problem, length: float, modulus: float, stress: floa
         material=replace(problem.material, E=problem.material.E * modulus),
         dirichlet=tuple(replace(d, values=None if d.values is None else d.values * displacement)
                         for d in problem.dirichlet),
-        tractions=tuple(replace(t, values=np.asarray(t.values) * stress) for t in problem.tractions),
+        tractions=tuple(replace(t, values=np.asarray(t.values) * stress)
+                        for t in problem.tractions),
         body_forces=tuple(replace(b, values=np.asarray(b.values) * stress / length)
                           for b in problem.body_forces),
         point_loads=tuple(replace(p, force=np.asarray(p.force) * stress * length ** (dim - 1))
@@ -77,8 +79,10 @@ def _reference(**options) -> Callable[[Problem], Solution]:
 SOLVERS: dict[str, tuple[Callable[[Problem], Solution], str]] = {
     # name: (solve, tolerance kind: "direct" → round-off × κ, "iterative" → CG's)
     "reference lagrange+superlu": (_reference(), "direct"),
-    "reference elimination+superlu": (_reference(dirichlet="elimination", solver="superlu"), "direct"),
-    "reference elimination+cg": (_reference(dirichlet="elimination", solver="cg+pyamg-sa"), "iterative"),
+    "reference elimination+superlu": (_reference(dirichlet="elimination", solver="superlu"),
+                                      "direct"),
+    "reference elimination+cg": (_reference(dirichlet="elimination", solver="cg+pyamg-sa"),
+                                 "iterative"),
     "skfem superlu": (_skfem, "direct"),
 }
 
@@ -107,7 +111,8 @@ def conflict_detection(problem: Problem) -> dict[str, bool | None]:
     from contracts.validation import ConflictingDirichlet, validate
     from reference.constraints import constrained_dofs
 
-    condition = next((d for d in problem.dirichlet if d.values is not None and np.any(d.values)), None)
+    condition = next((d for d in problem.dirichlet
+                      if d.values is not None and np.any(d.values)), None)
     if condition is None:
         return {"validation_rejects_conflict": None, "oracle_rejects_conflict": None}
     conflicting = replace(problem, dirichlet=problem.dirichlet + (
@@ -134,9 +139,13 @@ def baseline_detects_change(energy: float) -> bool:
     return not check.evaluate(energy * (1.0 + RELATIVE_CHANGE)).passed
 
 
-def scale_invariance_study(cases_and_levels=(("cantilever", 1, {"L": 4.0, "D": 1.0, "E": 1.0, "P": 1.0}),
-                                             ("cantilever3d", 0, {"E": 1.0, "P": 1.0})),
-                           moduli=MODULI, lengths=LENGTHS, solvers=tuple(SOLVERS)) -> pd.DataFrame:
+#: the study's default (case, level, parameters): a 2D and a 3D problem
+STUDY_CASES = (("cantilever", 1, {"L": 4.0, "D": 1.0, "E": 1.0, "P": 1.0}),
+               ("cantilever3d", 0, {"E": 1.0, "P": 1.0}))
+
+
+def scale_invariance_study(cases_and_levels=STUDY_CASES, moduli=MODULI, lengths=LENGTHS,
+                           solvers=tuple(SOLVERS)) -> pd.DataFrame:
     """One row per case × E × ℓ × solver: the dimensionless differences to the unscaled
     solve and whether they are within tolerance, plus the validation/baseline probes."""
     import cases
@@ -149,9 +158,11 @@ def scale_invariance_study(cases_and_levels=(("cantilever", 1, {"L": 4.0, "D": 1
     for name, level, params in cases_and_levels:
         base = cases.build(name, level, **params)
         direct_tolerance, _ = roundoff_tolerance(base)
-        allowed = {"direct": direct_tolerance, "iterative": tolerance("displacement_iterative").atol}
+        allowed = {"direct": direct_tolerance,
+                   "iterative": tolerance("displacement_iterative").atol}
         references = {s: SOLVERS[s][0](base) for s in solvers}
-        base_errors = ({s: _l2_relative(error_norms(base, sol.displacement)) for s, sol in references.items()}
+        base_errors = ({s: _l2_relative(error_norms(base, sol.displacement))
+                        for s, sol in references.items()}
                        if base.exact is not None else {})
         for modulus in moduli:
             for length in lengths:
@@ -164,18 +175,21 @@ def scale_invariance_study(cases_and_levels=(("cantilever", 1, {"L": 4.0, "D": 1
                     try:
                         solution = solve(problem)
                     except Exception as error:  # a solver that breaks at this scale is a finding
-                        rows.append({**row, "passed": False, "error": f"{type(error).__name__}: {error}"})
+                        rows.append({**row, "passed": False,
+                                     "error": f"{type(error).__name__}: {error}"})
                         continue
                     u, energy = dimensionless(problem, solution, length, modulus)
                     u0, energy0 = dimensionless(base, references[solver], 1.0, 1.0)
-                    row["max_rel_displacement_diff"] = float(np.abs(u - u0).max() / np.abs(u0).max())
+                    difference = np.abs(u - u0).max() / np.abs(u0).max()
+                    row["max_rel_displacement_diff"] = float(difference)
                     row["rel_energy_diff"] = abs(energy - energy0) / abs(energy0)
                     row["equilibrium"] = equilibrium_residual(problem, solution.reactions)
                     row["iterations"] = solution.solver.iterations
                     row["base_iterations"] = references[solver].solver.iterations
                     if base.exact is not None:
                         errors = _l2_relative(error_norms(problem, solution.displacement))
-                        row["rel_l2_error_diff"] = abs(errors - base_errors[solver]) / base_errors[solver]
+                        base_error = base_errors[solver]
+                        row["rel_l2_error_diff"] = abs(errors - base_error) / base_error
                     row["baseline_detects_1e-6"] = baseline_detects_change(solution.strain_energy)
                     row["passed"] = bool(
                         common["validation"] == "ok"

@@ -41,11 +41,13 @@ SIZES: dict[str, dict[str, dict]] = {
         "critical_step": dict(levels=(0,), n_steps=1000, bracket=1.005),
         "locking": dict(nus=(0.3, 0.49, 0.4999), cantilever_levels=(0,), stream_sizes=(8,)),
         "conditioning": dict(sizes=(4, 8), nus=(0.3, 0.49, 0.499), aspects=(1, 4, 16), n=8),
-        "scaling": dict(cases_and_levels=(("cantilever", 0, {"L": 4.0, "D": 1.0, "E": 1.0, "P": 1.0}),),
+        "scaling": dict(cases_and_levels=(("cantilever", 0,
+                                           {"L": 4.0, "D": 1.0, "E": 1.0, "P": 1.0}),),
                         moduli=(1e-3, 1.0, 1e12), lengths=(1e-6, 1.0, 1e6)),
         "quality": dict(n=4, ratios=(1, 4, 16), perturbations=(0.0, 0.3), tet_level=0),
     },
-    "default": {name: {} for name in ("critical_step", "locking", "conditioning", "scaling", "quality")},
+    "default": {name: {} for name in
+                ("critical_step", "locking", "conditioning", "scaling", "quality")},
 }
 
 
@@ -58,23 +60,26 @@ def study_critical_step(options: dict, folder: Path) -> StudyResult:
         where = f"level {row.level}, {row.mass} mass"
         off = abs(row.measured_over_bound - 1.0)
         findings.append(("ok" if off <= 0.02 else "fail",
-                         f"{where}: bisected critical step {row.h_measured:.4g} vs the ω_max bound "
-                         f"{row.h_bound_omega_max:.4g} (ω_max = {row.omega_max:.4g}): off by {off:.2%} "
-                         "(allowed 2 %: the bisection bracket plus the growth a finite run can show)"))
+                         f"{where}: bisected critical step {row.h_measured:.4g} vs the ω_max "
+                         f"bound {row.h_bound_omega_max:.4g} (ω_max = {row.omega_max:.4g}): "
+                         f"off by {off:.2%} (allowed 2 %: the bisection bracket plus the growth "
+                         "a finite run can show)"))
         agree = abs(row.h_bound_spectrum / row.h_bound_omega_max - 1.0)
         findings.append(("ok" if agree <= 1e-8 else "fail",
-                         f"{where}: the full damped spectrum gives {row.h_bound_spectrum:.6g}, the ω_max "
-                         f"formula {row.h_bound_omega_max:.6g} (relative difference {agree:.1e}; "
-                         "the same eigenvalues by two routes, allowed 1e-8)"))
+                         f"{where}: the full damped spectrum gives {row.h_bound_spectrum:.6g}, "
+                         f"the ω_max formula {row.h_bound_omega_max:.6g} (relative difference "
+                         f"{agree:.1e}; the same eigenvalues by two routes, allowed 1e-8)"))
         findings.append(("ok" if row.h_undamped_spectrum == 0.0 else "fail",
                          f"{where}: undamped, explicit Euler has no stable step (critical step "
                          f"{row.h_undamped_spectrum:g}, Re κ = 0)"))
-        findings.append(("ok" if row.implicit_energy_monotone and row.implicit_max_energy_ratio <= 1.0 else "fail",
+        stable = row.implicit_energy_monotone and row.implicit_max_energy_ratio <= 1.0
+        findings.append(("ok" if stable else "fail",
                          f"{where}: implicit Euler at 100× the critical step: energy never rises "
                          f"(max/initial {row.implicit_max_energy_ratio:.3g}, final/initial "
                          f"{row.implicit_final_energy_ratio:.3g})"))
     plots = [plot_to_file(folder / "critical_step.png", lambda ax: draw_critical_steps(ax, table))]
-    return StudyResult("critical_step", "Explicit Euler's critical time step (Report #5 block, damped)",
+    return StudyResult("critical_step",
+                       "Explicit Euler's critical time step (Report #5 block, damped)",
                        {"critical_step": table}, findings, plots)
 
 
@@ -83,28 +88,31 @@ def study_locking(options: dict, folder: Path) -> StudyResult:
 
     table = locking_study(**options)
     findings = []
-    for (problem, diagonal, n_cells), part in table.groupby(["problem", "diagonal", "n_cells"], sort=False):
+    groups = table.groupby(["problem", "diagonal", "n_cells"], sort=False)
+    for (problem, diagonal, n_cells), part in groups:
         first, last = part.iloc[0], part.iloc[-1]
         where = f"{problem}, {diagonal}, {n_cells} cells"
         if diagonal == "right":
             decreasing = bool(np.all(np.diff(part["fraction"]) < 0))
             locks = last["fraction"] < 0.5 * first["fraction"]
             findings.append(("warn" if decreasing and locks else "fail",
-                             f"{where}: P1 LOCKS — the displacement falls from {first['fraction']:.3f} of "
-                             f"the exact one at ν = {first['nu']} to {last['fraction']:.3f} at ν = "
-                             f"{last['nu']} (expected: decreasing to well below half)"))
+                             f"{where}: P1 LOCKS — the displacement falls from "
+                             f"{first['fraction']:.3f} of the exact one at ν = {first['nu']} to "
+                             f"{last['fraction']:.3f} at ν = {last['nu']} "
+                             "(expected: decreasing to well below half)"))
         else:
             steady = abs(last["fraction"] / first["fraction"] - 1.0) <= 0.1
             findings.append(("ok" if steady else "warn",
                              f"{where}: fraction {first['fraction']:.3f} at ν = {first['nu']}, "
-                             f"{last['fraction']:.3f} at ν = {last['nu']} (crossed meshes keep enough "
-                             "divergence-free P1 fields: no locking expected, ≤ 10 % change)"))
+                             f"{last['fraction']:.3f} at ν = {last['nu']} (crossed meshes keep "
+                             "enough divergence-free P1 fields: no locking expected, "
+                             "≤ 10 % change)"))
     plots = [plot_to_file(folder / "locking.png", lambda ax: draw_lines(
         ax, table, ["problem", "diagonal", "n_cells"], x="nu", y="fraction",
         xlabel="ν", ylabel="computed / exact displacement", xtransform=lambda nu: 0.5 - nu,
         xlog=True, xname="0.5 − ν"))]
-    return StudyResult("locking", "Volumetric locking as ν → 0.5 (plane strain)", {"locking": table},
-                       findings, plots)
+    return StudyResult("locking", "Volumetric locking as ν → 0.5 (plane strain)",
+                       {"locking": table}, findings, plots)
 
 
 def study_conditioning(options: dict, folder: Path) -> StudyResult:
@@ -113,7 +121,8 @@ def study_conditioning(options: dict, folder: Path) -> StudyResult:
     table = conditioning_study(**options)
     slopes = conditioning_slopes(table)
     expected = {"h": (2.0, 0.3, "κ₂ ∝ h⁻²"), "nu-crossed": (1.0, 0.25, "κ₂ ∝ 1/(1−2ν)"),
-                "aspect-cells": (2.0, 0.4, "κ₂ ∝ (h/a)⁻² for elements of aspect a in a fixed domain")}
+                "aspect-cells": (2.0, 0.4,
+                                 "κ₂ ∝ (h/a)⁻² for elements of aspect a in a fixed domain")}
     findings = []
     for row in slopes.itertuples():
         text = (f"{row.series}: κ₂ exponent {row.kappa2_exponent:.2f} against {row.against} "
@@ -124,10 +133,12 @@ def study_conditioning(options: dict, folder: Path) -> StudyResult:
             status = "ok" if abs(row.kappa2_exponent - target) <= band else "fail"
             findings.append((status, f"{text}; theory {theory}: {target} ± {band}"))
         else:
-            findings.append(("warn" if row.iterations_last > 1.5 * row.iterations_first else "ok", text))
+            grew = row.iterations_last > 1.5 * row.iterations_first
+            findings.append(("warn" if grew else "ok", text))
     if not table["cg_converged"].all():
+        unconverged = table[~table["cg_converged"]].itertuples()
         findings.append(("fail", "CG+AMG did not converge on: "
-                         + ", ".join(f"{r.series} {r.parameter}" for r in table[~table["cg_converged"]].itertuples())))
+                         + ", ".join(f"{r.series} {r.parameter}" for r in unconverged)))
     plots = [plot_to_file(folder / "conditioning.png", lambda ax: draw_lines(
         ax, table, ["series"], x="parameter", y="kappa2", xlabel="parameter (n, ν or aspect)",
         ylabel="κ₂(K_ff)", xtransform=lambda p: np.where(p < 0.5, 1.0 / (1.0 - 2.0 * p), p),
@@ -155,14 +166,15 @@ def study_scaling(options: dict, folder: Path) -> StudyResult:
                      f"{int(table['passed'].sum())} of {len(table)} case × E × ℓ × solver runs "
                      f"(largest difference {table['max_rel_displacement_diff'].max():.1e})"
                      + ("" if broken.empty else "; failing: " + "; ".join(
-                         f"{r.case} E={r.E:g} ℓ={r.length_scale:g} {r.solver}" for r in broken.itertuples()))))
+                         f"{_scaled_run(r)} {r.solver}" for r in broken.itertuples()))))
     invalid = summary[summary["validation"] != "ok"]
     findings.append(("ok" if invalid.empty else "fail",
                      "validation accepts every scaled problem" if invalid.empty else
                      "validation REJECTS scaled problems (validation side): " + "; ".join(
-                         f"{r.case} E={r.E:g} ℓ={r.length_scale:g}: {r.validation}" for r in invalid.itertuples())))
-    for column, side in (("validation_rejects_conflict", "validation (contracts.validation)"),
-                         ("oracle_rejects_conflict", "the oracle (reference.constraints.constrained_dofs)")):
+                         f"{_scaled_run(r)}: {r.validation}" for r in invalid.itertuples())))
+    sides = (("validation_rejects_conflict", "validation (contracts.validation)"),
+             ("oracle_rejects_conflict", "the oracle (reference.constraints.constrained_dofs)"))
+    for column, side in sides:
         tested = summary[summary[column].notna()]
         missed = tested[~tested[column].astype(bool)]
         findings.append(("ok" if missed.empty else "warn",
@@ -170,14 +182,16 @@ def study_scaling(options: dict, folder: Path) -> StudyResult:
                          if missed.empty else
                          f"{side} MISSES Dirichlet values {CONFLICT - 1:.0%} apart at "
                          + ", ".join(f"E={r.E:g} ℓ={r.length_scale:g}" for r in missed.itertuples())
-                         + " — its tolerance has an absolute floor (1e-12·(1 + |ū|)), so it cannot tell "
-                         "prescribed displacements ≲ 1e-10 apart"))
+                         + " — its tolerance has an absolute floor (1e-12·(1 + |ū|)), so it "
+                         "cannot tell prescribed displacements ≲ 1e-10 apart"))
     blind = summary[~summary["baseline_detects_change"].astype(bool)]
     findings.append(("ok" if blind.empty else "warn",
-                     "a baseline check notices a 1e-6 change of the strain energy at every scale" if blind.empty else
-                     f"harness side (contracts.checks tolerance 'baseline', femcheck.verdict's probe floor): a "
-                     f"relative change of {RELATIVE_CHANGE:g} in the strain energy PASSES the baseline check at "
-                     + ", ".join(f"{r.case} E={r.E:g} ℓ={r.length_scale:g}" for r in blind.itertuples())
+                     "a baseline check notices a 1e-6 change of the strain energy at every scale"
+                     if blind.empty else
+                     "harness side (contracts.checks tolerance 'baseline', femcheck.verdict's "
+                     f"probe floor): a relative change of {RELATIVE_CHANGE:g} in the strain "
+                     "energy PASSES the baseline check at "
+                     + ", ".join(_scaled_run(r) for r in blind.itertuples())
                      + " — an absolute floor swamps small energies or probes: the baselines stop "
                      "guarding those scales"))
     iterative = table[table["solver"].str.contains("cg")]
@@ -185,19 +199,27 @@ def study_scaling(options: dict, folder: Path) -> StudyResult:
         worst = iterative.loc[iterative["max_rel_displacement_diff"].idxmax()]
         direct = table[~table["solver"].str.contains("cg")]["max_rel_displacement_diff"].max()
         consistent = worst["max_rel_displacement_diff"] <= 1e3 * max(direct, 1e-13)
-        where = (f"({worst['max_rel_displacement_diff']:.1e}, within its {worst['tolerance']:g}; direct "
-                 f"solves: {direct:.1e}) at {worst['case']} E={worst['E']:g} ℓ={worst['length_scale']:g}, "
-                 f"after {worst['iterations']:.0f} iterations instead of {worst['base_iterations']:.0f}")
+        where = (f"({worst['max_rel_displacement_diff']:.1e}, within its "
+                 f"{worst['tolerance']:g}; direct solves: {direct:.1e}) at {worst['case']} "
+                 f"E={worst['E']:g} ℓ={worst['length_scale']:g}, after "
+                 f"{worst['iterations']:.0f} iterations instead of "
+                 f"{worst['base_iterations']:.0f}")
         findings.append(("ok" if consistent else "warn",
-                         f"CG+AMG is as scale invariant as the direct solves: it differs most from its "
-                         f"unscaled run {where}" if consistent else
-                         f"CG+AMG differs from its unscaled run {where}: its relative-residual stop "
-                         "‖b − Au‖/‖b‖ is not unit-consistent here — check that the constrained rows of the "
-                         "eliminated system carry forces, not displacements (oracle side: reference."
-                         "constraints.elimination_system with linear_solvers.cg_amg_solve)"))
+                         "CG+AMG is as scale invariant as the direct solves: it differs most "
+                         f"from its unscaled run {where}" if consistent else
+                         f"CG+AMG differs from its unscaled run {where}: its relative-residual "
+                         "stop ‖b − Au‖/‖b‖ is not unit-consistent here — check that the "
+                         "constrained rows of the eliminated system carry forces, not "
+                         "displacements (oracle side: reference.constraints.elimination_system "
+                         "with linear_solvers.cg_amg_solve)"))
     plots = [plot_to_file(folder / "scaling.png", lambda ax: draw_scale_map(ax, summary))]
-    return StudyResult("scaling", "Scale invariance over E and length", {"scaling": table, "scaling_summary": summary},
-                       findings, plots)
+    return StudyResult("scaling", "Scale invariance over E and length",
+                       {"scaling": table, "scaling_summary": summary}, findings, plots)
+
+
+def _scaled_run(row) -> str:
+    """One scaled run of the scale-invariance study, as its findings name it."""
+    return f"{row.case} E={row.E:g} ℓ={row.length_scale:g}"
 
 
 def study_quality(options: dict, folder: Path) -> StudyResult:
@@ -208,16 +230,18 @@ def study_quality(options: dict, folder: Path) -> StudyResult:
     for family, part in table.groupby("family", sort=False):
         first, last = part.iloc[0], part.iloc[-1]
         growth = last["h1_rel_error"] / first["h1_rel_error"]
-        text = (f"{family}: min radius ratio {first['min_radius_ratio']:.3f} → {last['min_radius_ratio']:.3f}, "
-                f"angles [{last['min_angle_deg']:.1f}°, {last['max_angle_deg']:.1f}°] at the worst mesh; "
-                f"H1 relative error {first['h1_rel_error']:.3f} → {last['h1_rel_error']:.3f} (×{growth:.2f})")
+        text = (f"{family}: min radius ratio {first['min_radius_ratio']:.3f} → "
+                f"{last['min_radius_ratio']:.3f}, angles [{last['min_angle_deg']:.1f}°, "
+                f"{last['max_angle_deg']:.1f}°] at the worst mesh; H1 relative error "
+                f"{first['h1_rel_error']:.3f} → {last['h1_rel_error']:.3f} (×{growth:.2f})")
         if family == "stretched":
             findings.append(("ok" if growth <= 1.1 else "fail",
-                             text + " — right triangles: no maximum-angle growth, error must not grow (≤ ×1.1)"))
+                             text + " — right triangles: no maximum-angle growth, error must "
+                             "not grow (≤ ×1.1)"))
         elif family == "caps":
             findings.append(("warn" if growth > 1.5 else "fail",
-                             text + " — maximum angle → 180°: the error grows (Babuška–Aziz); the radius "
-                             "ratio alone does not tell this family from 'stretched'"))
+                             text + " — maximum angle → 180°: the error grows (Babuška–Aziz); "
+                             "the radius ratio alone does not tell this family from 'stretched'"))
         else:
             findings.append(("ok" if growth <= 1.5 else "warn", text))
     plots = [plot_to_file(folder / "quality.png", lambda ax: draw_lines(

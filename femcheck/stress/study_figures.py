@@ -26,8 +26,8 @@ def plot_to_file(path: Path, draw: Callable) -> Path:
     return path
 
 
-def draw_lines(ax, table: pd.DataFrame, groups: list[str], *, x: str, y: str, xlabel: str, ylabel: str,
-           xtransform=None, xlog=False, ylog=False, xname=None) -> None:
+def draw_lines(ax, table: pd.DataFrame, groups: list[str], *, x: str, y: str, xlabel: str,
+               ylabel: str, xtransform=None, xlog=False, ylog=False, xname=None) -> None:
     """One line per group of ``groups``: y against (transformed) x, log axes on request."""
     for key, part in table.groupby(groups, sort=False):
         values = part[x].to_numpy(float)
@@ -55,7 +55,8 @@ def draw_critical_steps(ax, table: pd.DataFrame) -> None:
 def draw_scale_map(ax, summary: pd.DataFrame) -> None:
     """Each scaled run at (ℓ, E), its marker growing with the log of its largest difference."""
     for case, part in summary.groupby("case", sort=False):
-        ax.scatter(part["length_scale"], part["E"], s=80 + 40 * np.log10(np.maximum(part["max_displacement_diff"], 1e-16) / 1e-16),
+        decades = np.log10(np.maximum(part["max_displacement_diff"], 1e-16) / 1e-16)
+        ax.scatter(part["length_scale"], part["E"], s=80 + 40 * decades,
                    alpha=0.5, label=f"{case} (size ∝ log max difference)")
     ax.set_xscale("log")
     ax.set_yscale("log")

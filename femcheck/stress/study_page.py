@@ -12,7 +12,8 @@ from femcheck.rendering import Command, Emphasis, Findings, Section, Verdict, js
 
 from .studies import STATUSES, StudyResult
 
-#: Columns shown with all their digits (markdown_table's 3 significant digits turn ν = 0.4999 into 0.5).
+#: Columns shown with all their digits (markdown_table's 3 significant digits turn ν = 0.4999
+#: into 0.5).
 EXACT_COLUMNS = ("nu", "parameter", "E", "length_scale")
 
 
@@ -56,6 +57,7 @@ def write_report(results: list[StudyResult], folder: Path, command: str) -> Path
             table.to_csv(folder / f"{name}.csv", index=False)
         record[result.name] = {"title": result.title, "seconds": result.seconds,
                                "findings": [{"status": s, "text": t} for s, t in result.findings],
-                               "tables": {n: t.to_dict(orient="records") for n, t in result.tables.items()}}
+                               "tables": {n: t.to_dict(orient="records")
+                                          for n, t in result.tables.items()}}
     (folder / "results.json").write_text(json.dumps(jsonable(record), indent=1))
     return write_page(folder, TITLE, report_sections(results, command), digits=4)

@@ -30,7 +30,11 @@ def run(args: argparse.Namespace) -> int:
     """``femcheck bench``: measure, write the report folder, print the tables."""
     selection, targets = selection_from_args(args)
     folder = args.report_dir or Path("reports") / time.strftime("bench-%Y%m%d-%H%M%S")
-    progress = (lambda message: None) if args.quiet else (lambda message: print(message, file=sys.stderr, flush=True))
+
+    def progress(message: str) -> None:
+        if not args.quiet:
+            print(message, file=sys.stderr, flush=True)
+
     started = time.perf_counter()
     raw, results = measure(selection, progress)
     tables = bench_tables(results, targets, args.norm, args.fit_levels or None)
@@ -44,7 +48,8 @@ def run(args: argparse.Namespace) -> int:
     failed = raw[raw["status"].isin(["failed", "timeout"])]
     for (case, level, adapter, solver, reason), runs in failed.groupby(
             ["case", "level", "adapter", "solver", "reason"], sort=False):
-        print(f"  FAILED {case} level {level} {adapter}/{solver} ({len(runs)} of the runs): {reason}", file=sys.stderr)
+        print(f"  FAILED {case} level {level} {adapter}/{solver} ({len(runs)} of the runs): "
+              f"{reason}", file=sys.stderr)
     return EXIT_FAIL if len(failed) else EXIT_PASS
 
 

@@ -8,7 +8,8 @@
   two levels that bracket the target;
 - ``fastest_to_target``: for each target error, the cheapest of several series.
 
-Pure functions of numbers: the benchmark (``femcheck.work_precision.measurement``) supplies the measurements.
+Pure functions of numbers: the benchmark (``femcheck.work_precision.measurement``) supplies
+the measurements.
 """
 
 from __future__ import annotations
@@ -88,7 +89,8 @@ def cost_to_reach(cost: Sequence[float], error: Sequence[float], target: float) 
         if e1 <= 0.0 or c0 <= 0.0 or c1 <= 0.0:  # no logarithm: the finer level's cost
             return Reach(float(c1), int(index))
         fraction = (math.log(target) - math.log(e0)) / (math.log(e1) - math.log(e0))
-        return Reach(float(math.exp(math.log(c0) + fraction * (math.log(c1) - math.log(c0)))), int(index))
+        log_cost = math.log(c0) + fraction * (math.log(c1) - math.log(c0))
+        return Reach(float(math.exp(log_cost)), int(index))
     return None
 
 
@@ -102,7 +104,8 @@ def fastest_to_target(series: Mapping[str, tuple[Sequence[float], Sequence[float
     """
     records = []
     for target in targets:
-        reaches = {label: cost_to_reach(cost, error, target) for label, (cost, error) in series.items()}
+        reaches = {label: cost_to_reach(cost, error, target)
+                   for label, (cost, error) in series.items()}
         reached = {label: reach for label, reach in reaches.items() if reach is not None}
         fastest = min(reached, key=lambda label: reached[label].cost) if reached else None
         records.append({

@@ -12,7 +12,8 @@ from femcheck.measures import PHASES
 from .tables import measured_series, series_label
 
 
-def write_bench_plots(ok: pd.DataFrame, targets: list[float], norm: str, folder: Path) -> list[Path]:
+def write_bench_plots(ok: pd.DataFrame, targets: list[float], norm: str,
+                      folder: Path) -> list[Path]:
     """Work-precision and scaling plots per case, and the time per phase; the PNG paths."""
     import matplotlib
 
@@ -36,12 +37,14 @@ def _plot_work_precision(case, rows, targets, norm, folder: Path) -> Path:
     figure, axes = plt.subplots(1, len(axes_x), figsize=(4.4 * len(axes_x), 3.8))
     for axis, (x, xlabel) in zip(axes, axes_x):
         for _, adapter, solver, group in measured_series(rows):
-            axis.loglog(group[x], group[column], "o-", label=series_label(adapter, solver), alpha=0.8)
+            axis.loglog(group[x], group[column], "o-", label=series_label(adapter, solver),
+                        alpha=0.8)
         for target in targets:
             axis.axhline(target, color="k", ls=":", lw=0.8)
         axis.set_xlabel(xlabel)
         axis.set_ylabel(f"relative {norm} error")
-        axis.xaxis.set_minor_formatter(NullFormatter())  # a range under a decade labels every minor tick
+        # a range under a decade would label every minor tick
+        axis.xaxis.set_minor_formatter(NullFormatter())
         axis.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=7)
     figure.suptitle(f"{case}: error against cost (dotted: targets)")
@@ -55,7 +58,8 @@ def _plot_scaling(case, rows, folder: Path) -> Path:
     figure, axes = plt.subplots(1, len(panels), figsize=(4.4 * len(panels), 3.8))
     for axis, column in zip(axes, panels):
         for _, adapter, solver, group in measured_series(rows):
-            axis.loglog(group["n_dofs"], group[column], "o-", label=series_label(adapter, solver), alpha=0.8)
+            axis.loglog(group["n_dofs"], group[column], "o-",
+                        label=series_label(adapter, solver), alpha=0.8)
         dofs = np.sort(rows["n_dofs"].unique()).astype(float)
         anchor = rows[column].median()
         if len(dofs) >= 2 and np.isfinite(anchor) and anchor > 0:
@@ -72,8 +76,8 @@ def _plot_scaling(case, rows, folder: Path) -> Path:
 def _plot_phases(ok: pd.DataFrame, folder: Path) -> Path:
     """Stacked median phase times at each series' finest level, per case (start-up in the label).
 
-    The start-up (wall − compute: interpreter, imports, Problem, I/O) is written, not drawn: at these
-    sizes it is often ten times the phases and would flatten them.
+    The start-up (wall − compute: interpreter, imports, Problem, I/O) is written, not drawn: at
+    these sizes it is often ten times the phases and would flatten them.
     """
     import matplotlib.pyplot as plt
 
@@ -84,11 +88,12 @@ def _plot_phases(ok: pd.DataFrame, folder: Path) -> Path:
         finest = [group.iloc[-1] for _, _, _, group in measured_series(ok[ok["case"] == case])]
         bottom = np.zeros(len(finest))
         for segment in segments:
-            values = np.nan_to_num(np.array([row[segment] for row in finest], dtype=float)).clip(min=0)
+            times = np.array([row[segment] for row in finest], dtype=float)
+            values = np.nan_to_num(times).clip(min=0)
             axis.bar(range(len(finest)), values, bottom=bottom, label=segment.removeprefix("time_"))
             bottom += values
-        labels = [f"{series_label(r['adapter'], r['solver'])} L{r['level']}\n+{r['time_startup']:.2f} s start-up"
-                  for r in finest]
+        labels = [f"{series_label(r['adapter'], r['solver'])} L{r['level']}\n"
+                  f"+{r['time_startup']:.2f} s start-up" for r in finest]
         axis.set_xticks(range(len(finest)), labels, rotation=90, fontsize=7)
         axis.set_ylabel("median seconds")
         axis.set_title(f"{case}: finest level", fontsize=9)

@@ -13,8 +13,8 @@ from .figures import write_bench_plots
 from .tables import printed_tables
 
 
-def write_bench_report(folder: Path, raw: pd.DataFrame, tables: dict[str, pd.DataFrame], context: dict,
-                       targets: list[float], norm: str = "l2") -> Path:
+def write_bench_report(folder: Path, raw: pd.DataFrame, tables: dict[str, pd.DataFrame],
+                       context: dict, targets: list[float], norm: str = "l2") -> Path:
     """Every benchmark file into ``folder``; returns the path of index.md."""
     from femcheck.environment import library_versions, machine
 
@@ -23,7 +23,8 @@ def write_bench_report(folder: Path, raw: pd.DataFrame, tables: dict[str, pd.Dat
     for name, table in tables.items():
         table.to_csv(folder / f"{name}.csv", index=False)
     (folder / "bench.json").write_text(json.dumps(
-        {name: json.loads(table.to_json(orient="records")) for name, table in tables.items()}, indent=1))
+        {name: json.loads(table.to_json(orient="records")) for name, table in tables.items()},
+        indent=1))
     environment = {**context, **machine(), **library_versions()}
     (folder / "environment.json").write_text(json.dumps(environment, indent=1, default=str))
     results = tables["results"]
@@ -37,11 +38,11 @@ TITLE = "femcheck bench: work-precision"
 
 EXPLANATION = (
     "wall: the run's process from start to end as seen from the harness (interpreter start-up, "
-    "imports, rebuilding the Problem, writing the result included: one solve from scratch). compute: "
-    "the sum of the solver's own phases (mesh, assembly, solve, postprocess: a solve once the "
-    "framework is loaded). startup = wall − compute. Times are medians "
-    "over the repeats. 'Fastest to a target' interpolates log time linearly in log error between "
-    "the two levels that bracket the target; '≤' marks a target met already on the coarsest level. "
+    "imports, rebuilding the Problem, writing the result included: one solve from scratch). "
+    "compute: the sum of the solver's own phases (mesh, assembly, solve, postprocess: a solve "
+    "once the framework is loaded). startup = wall − compute. Times are medians over the "
+    "repeats. 'Fastest to a target' interpolates log time linearly in log error between the two "
+    "levels that bracket the target; '≤' marks a target met already on the coarsest level. "
     "peak_memory_mb is the solving process's peak RSS as the adapter reports it (ru_maxrss); Linux "
     "carries the harness's own peak (harness_peak_mb) into every child, so a peak equal to "
     "harness_peak_mb only says 'at most that much'."
@@ -49,10 +50,10 @@ EXPLANATION = (
 
 
 SCALING_NOTE = (
-    "Least-squares slope of log time against log dofs over the largest levels fitted; times below "
-    "1 ms are left out (timer resolution and overheads). Expected: assembly ≈ 1; a direct solve > 1 "
-    "(fill-in: ≈ 1.5 in 2D, ≈ 2 in 3D for nested dissection); CG + AMG ≈ 1 (a bounded iteration "
-    "count). wall includes the constant start-up, so its exponent is smaller."
+    "Least-squares slope of log time against log dofs over the largest levels fitted; times "
+    "below 1 ms are left out (timer resolution and overheads). Expected: assembly ≈ 1; a direct "
+    "solve > 1 (fill-in: ≈ 1.5 in 2D, ≈ 2 in 3D for nested dissection); CG + AMG ≈ 1 (a bounded "
+    "iteration count). wall includes the constant start-up, so its exponent is smaller."
 )
 
 
@@ -68,8 +69,8 @@ def report_sections(tables: dict[str, pd.DataFrame], plots: list[Path], environm
         if title.startswith("Scaling"):
             sections.append(Section("", [SCALING_NOTE]))
     if not not_ok.empty:
-        sections.append(Section("Not run or failed",
-                                [not_ok[["case", "level", "adapter", "solver", "status", "reason"]]]))
+        columns = ["case", "level", "adapter", "solver", "status", "reason"]
+        sections.append(Section("Not run or failed", [not_ok[columns]]))
     sections += [Section("Plots", [plots]),
                  Section("Environment", ["; ".join(f"{k}: {v}" for k, v in environment.items())]),
                  Section("Files", ["results.csv (medians and errors), runs.csv (every run), "

@@ -44,19 +44,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``femcheck bench``."""
     parser.add_argument("--cases", default=",".join(DEFAULT_CASES),
                         help="comma-separated cases, each with an exact solution")
-    parser.add_argument("--levels", help="comma-separated refinement levels (default: each case's own)")
+    parser.add_argument("--levels",
+                        help="comma-separated refinement levels (default: each case's own)")
     parser.add_argument("--adapters", help="comma-separated adapters (default: every adapter)")
     parser.add_argument("--solvers", default=",".join(DEFAULT_SOLVERS),
-                        help="comma-separated solvers: direct, iterative, or a specific name (e.g. mumps)")
-    parser.add_argument("--repeats", type=int, default=3, help="runs per configuration; medians are reported")
-    parser.add_argument("--ranks", type=int, default=1, help="MPI ranks for adapters that run under mpirun")
-    parser.add_argument("--timeout", type=float, default=600.0, help="seconds before one run is killed")
+                        help="comma-separated solvers: direct, iterative, or a specific name "
+                             "(e.g. mumps)")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="runs per configuration; medians are reported")
+    parser.add_argument("--ranks", type=int, default=1,
+                        help="MPI ranks for adapters that run under mpirun")
+    parser.add_argument("--timeout", type=float, default=600.0,
+                        help="seconds before one run is killed")
     parser.add_argument("--targets", default=",".join(f"{t:g}" for t in DEFAULT_TARGETS),
                         help="comma-separated target relative errors for 'fastest to target'")
-    parser.add_argument("--norm", choices=NORMS, default="l2", help="the relative error the targets refer to")
+    parser.add_argument("--norm", choices=NORMS, default="l2",
+                        help="the relative error the targets refer to")
     parser.add_argument("--fit-levels", type=int, default=3, metavar="N",
                         help="fit scaling exponents on the N largest levels (0: all levels)")
-    parser.add_argument("--report-dir", type=Path, help="report folder (default: reports/bench-<timestamp>)")
+    parser.add_argument("--report-dir", type=Path,
+                        help="report folder (default: reports/bench-<timestamp>)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")
 
 
@@ -77,7 +84,8 @@ def selection_from_args(args: argparse.Namespace) -> tuple[BenchSelection, list[
     adapter_names = split_list(args.adapters, "--adapters") or list(ADAPTERS)
     unknown = [a for a in adapter_names if a not in ADAPTERS and ":" not in a]
     if unknown:
-        raise UsageError(f"unknown adapter(s) {', '.join(unknown)}; valid: {', '.join(ADAPTERS)} or 'module:Class'")
+        raise UsageError(f"unknown adapter(s) {', '.join(unknown)}; "
+                         f"valid: {', '.join(ADAPTERS)} or 'module:Class'")
     solvers = split_list(args.solvers, "--solvers")
     known = set(GENERIC_SOLVERS) - {"auto"} | _specific_solvers(adapter_names)
     bad = [s for s in solvers if s not in known]
@@ -116,8 +124,8 @@ def _specific_solvers(adapter_names: list[str]) -> set[str]:
 def command_line(args: argparse.Namespace) -> str:
     """The femcheck bench command that reproduces this benchmark."""
     parts = ["femcheck bench"]
-    for option in ("cases", "levels", "adapters", "solvers", "repeats", "ranks", "timeout", "targets",
-                   "norm", "fit_levels"):
+    for option in ("cases", "levels", "adapters", "solvers", "repeats", "ranks", "timeout",
+                   "targets", "norm", "fit_levels"):
         value = getattr(args, option)
         if value is not None:
             parts.append(f"--{option.replace('_', '-')} {value}")

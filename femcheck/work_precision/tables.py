@@ -1,4 +1,5 @@
-"""The benchmark's tables from its result rows: time per dof, scaling exponents, fastest to a target."""
+"""The benchmark's tables from its result rows: time per dof, scaling exponents, fastest to a
+target."""
 
 from __future__ import annotations
 
@@ -70,15 +71,18 @@ def fastest_table(ok: pd.DataFrame, targets: list[float], norm: str = "l2") -> p
         return pd.DataFrame()
     for case, case_rows in ok.groupby("case", sort=False):
         series = {series_label(a, s): g for c, a, s, g in measured_series(case_rows)}
-        smallest = min(((g[column].min(), label) for label, g in series.items()), default=(math.nan, ""))
+        smallest = min(((g[column].min(), label) for label, g in series.items()),
+                       default=(math.nan, ""))
         for cost, cost_column in COSTS.items():
             answers = fastest_to_target(
-                {label: (g[cost_column].to_numpy(float), g[column].to_numpy(float)) for label, g in series.items()},
+                {label: (g[cost_column].to_numpy(float), g[column].to_numpy(float))
+                 for label, g in series.items()},
                 targets)
             for answer in answers:
                 record = {"case": case, "cost": cost, f"target {norm}": f"{answer['target']:g}"}
                 if answer["fastest"] is None:
-                    record["fastest"] = f"not reached by any (smallest: {smallest[0]:.2e}, {smallest[1]})"
+                    record["fastest"] = (f"not reached by any (smallest: {smallest[0]:.2e}, "
+                                         f"{smallest[1]})")
                     record["seconds"] = math.nan
                 else:
                     record["fastest"] = answer["fastest"]
@@ -92,13 +96,14 @@ def fastest_table(ok: pd.DataFrame, targets: list[float], norm: str = "l2") -> p
 
 def printed_tables(tables: dict[str, pd.DataFrame]) -> list[tuple[str, pd.DataFrame]]:
     """The tables a reader wants first, in order, with the results trimmed to key columns."""
-    columns = ["case", "level", "n_dofs", "adapter", "solver", "solver_name", "status", "repeats_ok",
-               "time_wall", "time_compute", "time_assembly", "time_solve", "time_startup", "iterations",
-               "peak_memory_mb", "harness_peak_mb", "l2_relative_error", "h1_relative_error",
-               "energy_relative_error"]
+    columns = ["case", "level", "n_dofs", "adapter", "solver", "solver_name", "status",
+               "repeats_ok", "time_wall", "time_compute", "time_assembly", "time_solve",
+               "time_startup", "iterations", "peak_memory_mb", "harness_peak_mb",
+               "l2_relative_error", "h1_relative_error", "energy_relative_error"]
     results = tables["results"]
     return [
-        ("Fastest to a target error (cost: wall = from scratch, compute = solver phases)", tables["fastest"]),
+        ("Fastest to a target error (cost: wall = from scratch, compute = solver phases)",
+         tables["fastest"]),
         ("Scaling exponents p of time ≈ c·dofsᵖ", tables["scaling"]),
         ("Time per dof", tables["time_per_dof"]),
         ("Results (medians over the repeats; times in s, memory in MiB)",
