@@ -13,10 +13,12 @@ from contracts.problem import BodyForce, Dirichlet, Material, Mesh, PointLoad, P
 
 def structured_triangles(nx: int, ny: int, length: float, height: float):
     """Points, counter-clockwise "right"-diagonal triangles and the four sides' edges."""
-    x, y = np.meshgrid(np.linspace(0, length, nx + 1), np.linspace(0, height, ny + 1), indexing="ij")
+    x, y = np.meshgrid(np.linspace(0, length, nx + 1), np.linspace(0, height, ny + 1),
+                       indexing="ij")
     points = np.column_stack([x.ravel(), y.ravel()])
     node = np.arange(points.shape[0]).reshape(nx + 1, ny + 1)
-    a, b, c, d = node[:-1, :-1].ravel(), node[1:, :-1].ravel(), node[1:, 1:].ravel(), node[:-1, 1:].ravel()
+    a, b = node[:-1, :-1].ravel(), node[1:, :-1].ravel()
+    c, d = node[1:, 1:].ravel(), node[:-1, 1:].ravel()
     cells = np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
 
     def side(line: np.ndarray) -> np.ndarray:
@@ -58,7 +60,8 @@ def structured_tetrahedra(n: int, size: tuple[float, float, float]):
     return points, cells, groups
 
 
-def plate(nx: int = 6, ny: int = 3, plane: str = "stress", prescribed_shift: float = 0.0) -> Problem:
+def plate(nx: int = 6, ny: int = 3, plane: str = "stress",
+          prescribed_shift: float = 0.0) -> Problem:
     """A 2 × 1 plate: left edge clamped (optionally shifted in y), every load type present.
 
     Traction on the right edge (a varying P1 field), a body force, a point load at the
@@ -94,7 +97,8 @@ def box(n: int = 3, prescribed_shift: float = 0.0) -> Problem:
         dirichlet=(Dirichlet("x0", (0, 1, 2), shift if prescribed_shift else None),
                    Dirichlet("y0", (1,))),
         tractions=(Traction("x1", np.array([0.0, 0.1, -0.5])),),
-        body_forces=(BodyForce(np.column_stack([np.zeros(nn), np.zeros(nn), -0.3 * points[:, 0]])),),
+        body_forces=(BodyForce(np.column_stack([np.zeros(nn), np.zeros(nn),
+                                                -0.3 * points[:, 0]])),),
         point_loads=(PointLoad(nn - 1, np.array([0.0, 0.0, -0.2])),),
         params={"n": n, "prescribed_shift": prescribed_shift},
     )

@@ -27,13 +27,15 @@ BAD_ADAPTERS = {
     "NanDisplacementAdapter": "displacement is not finite at 1 node(s), first at node 5",
     "HugeDisplacementAdapter": "displacement reaches 1e+308",
     "StringDisplacementAdapter": "displacement of dtype <U1, expected real numbers",
-    "ObjectDisplacementAdapter": "ObjectDisplacementAdapter returned a result that cannot be read back: "
-                                 "ValueError: Object arrays cannot be loaded when allow_pickle=False",
+    "ObjectDisplacementAdapter": "ObjectDisplacementAdapter returned a result that cannot be "
+                                 "read back: ValueError: Object arrays cannot be loaded when "
+                                 "allow_pickle=False",
     "WrongReactionsAdapter": "reactions of shape (5, 2), expected (6, 2)",
     "NanEnergyAdapter": "strain_energy = nan, expected a finite number",
     "NegativeEnergyAdapter": "½uᵀKu of an elastic body is ≥ 0",
     "UnknownStatusAdapter": "status 'done', expected one of ok, failed, skipped, timeout",
-    "OtherCaseAdapter": "a Solution for case 'some-other-case' level 0, expected case 'square' level 0",
+    "OtherCaseAdapter": "a Solution for case 'some-other-case' level 0, "
+                        "expected case 'square' level 0",
     "NoneAdapter": "solve() returned a NoneType, expected a femcheck Solution",
     "DictAdapter": "solve() returned a dict, expected a femcheck Solution",
     "RaisingSolveAdapter": "RuntimeError: stiffness matrix is singular at dof 3",
@@ -99,11 +101,13 @@ def test_a_cached_entry_that_fails_admission_is_solved_again(tmp_path):
 def test_a_huge_displacement_fails_the_cli_run_with_report_and_junit(tmp_path):
     argv = ["run", "--cases", "square", "--levels", "0", "--adapters",
             f"reference,{FAULTS}:HugeDisplacementAdapter", "--report-dir", str(tmp_path / "report"),
-            "--cache-dir", str(tmp_path / "cache"), "--baseline-dir", str(tmp_path / "baselines"), "--quiet"]
+            "--cache-dir", str(tmp_path / "cache"), "--baseline-dir", str(tmp_path / "baselines"),
+            "--quiet"]
     assert main(argv) == EXIT_FAIL
     junit = ElementTree.parse(tmp_path / "report" / "junit.xml").getroot()
     [failure] = junit.iter("failure")
-    assert "HugeDisplacementAdapter" in failure.get("message") and "1e+308" in failure.get("message")
+    message = failure.get("message")
+    assert "HugeDisplacementAdapter" in message and "1e+308" in message
     assert "FAIL" in (tmp_path / "report" / "index.md").read_text()
 
 
@@ -186,9 +190,10 @@ def test_the_report_survives_non_finite_and_huge_numbers_anywhere(tmp_path, valu
 
     from femcheck.report import write_report
 
-    result, _ = run_suite(case_names=["manufactured2d"], adapter_names=["reference", "skfem"], levels=[0, 1, 2],
-                          report_dir=tmp_path / "first", cache_dir=tmp_path / "cache",
-                          baseline_dir=tmp_path / "baselines", quiet=True)
+    result, _ = run_suite(case_names=["manufactured2d"], adapter_names=["reference", "skfem"],
+                          levels=[0, 1, 2], report_dir=tmp_path / "first",
+                          cache_dir=tmp_path / "cache", baseline_dir=tmp_path / "baselines",
+                          quiet=True)
     for record in (*result.rows, *result.checks, *result.convergence):
         for key, number in record.items():
             if isinstance(number, float) and key != "level":

@@ -27,8 +27,10 @@ def test_registry_names_and_unknown_name_lists_valid_ones():
 
 
 def test_importing_adapters_imports_no_framework():
-    code = "import sys, adapters; print(sorted(m for m in ('dolfinx', 'skfem', 'petsc4py', 'reference') if m in sys.modules))"
-    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True)
+    code = ("import sys, adapters; print(sorted(m for m in "
+            "('dolfinx', 'skfem', 'petsc4py', 'reference') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True,
+                         check=True)
     assert out.stdout.strip() == "[]"
 
 
@@ -36,7 +38,8 @@ def test_can_solve_names_missing_capabilities():
     adapter = get_adapter("skfem")
     ok, reason = adapter.can_solve(plate())
     assert ok and reason == ""
-    limited = type("Limited", (type(adapter),), {"capabilities": frozenset({"dim2", "plane_stress"})})()
+    capabilities = frozenset({"dim2", "plane_stress"})
+    limited = type("Limited", (type(adapter),), {"capabilities": capabilities})()
     ok, reason = limited.can_solve(plate())
     assert not ok
     assert reason == "skfem lacks body_force, point_load, traction"

@@ -40,10 +40,12 @@ def problem_keys() -> list:
 
         registry = cases.CASES
     except Exception as error:  # cases/ is written concurrently; say why nothing ran
-        return keys + [pytest.param("cases", marks=pytest.mark.skip(reason=f"cases not importable: {error}"))]
+        skip = pytest.mark.skip(reason=f"cases not importable: {error}")
+        return keys + [pytest.param("cases", marks=skip)]
     for name, info in sorted(registry.items()):
         level = min(info.levels) if info.levels else 0
-        marks = [pytest.mark.skip(reason=f"case {name!r} needs parameters {list(info.required)}")] if info.required else []
+        needs = f"case {name!r} needs parameters {list(info.required)}"
+        marks = [pytest.mark.skip(reason=needs)] if info.required else []
         keys.append(pytest.param(f"{name}@{level}", id=f"{name}-{level}", marks=marks))
     return keys
 
@@ -63,7 +65,8 @@ def reference_solution(key: str) -> Solution:
     # Elimination, as the frameworks do: the reference's Lagrange saddle-point solve is
     # exact in theory but on the cantilever (E = 3e7 next to unit constraint entries) its
     # round-off reaches 5.5e-9, while its elimination solve agrees with skfem to 1.6e-13.
-    return get_adapter("reference").solve(problem_named(key), {"solver": "direct", "dirichlet": "elimination"})
+    return get_adapter("reference").solve(problem_named(key),
+                                          {"solver": "direct", "dirichlet": "elimination"})
 
 
 def solve_or_skip(adapter_name: str, problem: Problem, options: dict) -> Solution:
@@ -116,7 +119,8 @@ def test_direct_solve_equals_reference(adapter_name, key):
 
 
 # -- iterative solvers ---------------------------------------------------------------------
-def iterative_bounds(problem: Problem, displacement: np.ndarray, reference: np.ndarray, rtol: float):
+def iterative_bounds(problem: Problem, displacement: np.ndarray, reference: np.ndarray,
+                     rtol: float):
     """Energy-norm quantities of the iterative result on skfem's condensed system K_ff u_f = b_f.
 
     With e = u − u_ref (zero on constrained dofs) and r = b_f − K_ff u_f = K_ff e_f:
@@ -183,7 +187,8 @@ def test_iterative_bound_catches_an_unconverged_solve():
     """Negative test: a CG stopped far too early must fail the rtol-derived bound."""
     problem = problem_named("plate-strain")
     loose = get_adapter("skfem").solve(problem, {"solver": "iterative", "rtol": 1e-3})
-    q = iterative_bounds(problem, loose.displacement, reference_solution("plate-strain").displacement, 1e-10)
+    oracle = reference_solution("plate-strain").displacement
+    q = iterative_bounds(problem, loose.displacement, oracle, 1e-10)
     assert q["residual"] > 1.01e-10 and q["energy_error"] > q["sqrt_kappa"] * 1.01e-10
 
 
@@ -208,6 +213,7 @@ def test_renumbered_nodes_keep_their_displacements(adapter_name, key):
     solution = solve_or_skip(adapter_name, renumbered, {"solver": "direct"})
     scale = np.abs(original.displacement).max()
     # node i of the original is node new_of_old[i] of the renumbered Problem
-    assert np.abs(solution.displacement[new_of_old] - original.displacement).max() <= ROUND_OFF * scale
+    difference = np.abs(solution.displacement[new_of_old] - original.displacement).max()
+    assert difference <= ROUND_OFF * scale
     assert np.abs(solution.reactions[new_of_old] - original.reactions).max() <= ROUND_OFF * np.abs(
         original.reactions).max()

@@ -17,7 +17,8 @@ from adapters.skfem_adapter import SkfemAdapter
 # This module is imported by isolated children (for its broken adapters), where tests/ is
 # not on sys.path: the Problem factory is imported through the repository root instead.
 HERE = "tests.test_adapters_isolation"
-PLATE = {"factory": "tests.adapter_problems:build", "args": ["plate", 0], "kwargs": {"plane": "strain"}}
+PLATE = {"factory": "tests.adapter_problems:build", "args": ["plate", 0],
+         "kwargs": {"plane": "strain"}}
 BOX = {"factory": "tests.adapter_problems:build", "args": ["box", 0],
        "kwargs": {"n": 3, "prescribed_shift": 0.02, "permute": 5}}
 ROUND_OFF = 1e-10  # same mesh, same forms, direct solves: only round-off differs
@@ -96,13 +97,15 @@ class Plane2DOnly(SkfemAdapter):
 
 
 def test_a_bad_spec_is_a_failed_solution_not_an_exception():
-    solution = run_isolated("skfem", {"factory": "tests.adapter_problems:no_such", "args": ["plate", 0]}, {}, 60)
+    spec = {"factory": "tests.adapter_problems:no_such", "args": ["plate", 0]}
+    solution = run_isolated("skfem", spec, {}, 60)
     assert solution.status == "failed" and "no_such" in solution.reason
 
 
 @pytest.mark.fenicsx
 def test_a_diverged_ksp_is_a_failed_solution_with_the_reason():
-    solution = get_adapter("fenicsx").solve(build_from_spec(PLATE), {"solver": "cg+gamg", "maxiter": 2})
+    solution = get_adapter("fenicsx").solve(build_from_spec(PLATE),
+                                            {"solver": "cg+gamg", "maxiter": 2})
     assert solution.status == "failed" and not solution.solver.converged
     assert "KSP diverged: DIVERGED_MAX_IT" in solution.reason
     assert solution.solver.iterations == 2
@@ -128,7 +131,8 @@ def test_fenicsx_on_two_ranks_gives_the_serial_result(spec):
     assert max_relative(parallel.displacement, serial.displacement) <= ROUND_OFF
     assert max_relative(parallel.reactions, serial.reactions) <= ROUND_OFF
     assert abs(parallel.strain_energy - serial.strain_energy) <= ROUND_OFF * serial.strain_energy
-    iterative = run_isolated("fenicsx", spec, {"solver": "cg+gamg", "rtol": 1e-10}, timeout=120, n_ranks=2)
+    iterative = run_isolated("fenicsx", spec, {"solver": "cg+gamg", "rtol": 1e-10}, timeout=120,
+                             n_ranks=2)
     assert iterative.status == "ok" and iterative.solver.residual <= 1e-10
     # a loose check only: the rtol-derived bound is tested serially in test_adapters_crosscheck
     assert max_relative(iterative.displacement, serial.displacement) <= 1e-6
@@ -147,6 +151,7 @@ def test_children_do_not_inherit_the_parents_mpi_job():
     from adapters.isolation import child_environment
 
     parent = {"PATH": "/usr/bin", "OMPI_COMM_WORLD_RANK": "0", "PMIX_RANK": "0",
-              "OMPI_MCA_ess": "singleton", "OMPI_MCA_btl": "self,vader", "OMPI_ALLOW_RUN_AS_ROOT": "1"}
+              "OMPI_MCA_ess": "singleton", "OMPI_MCA_btl": "self,vader",
+              "OMPI_ALLOW_RUN_AS_ROOT": "1"}
     child = child_environment(parent)
     assert child == {"PATH": "/usr/bin", "OMPI_MCA_btl": "self,vader"}

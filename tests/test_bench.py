@@ -60,7 +60,8 @@ def test_exponent_rejects_bad_input_naming_the_entry():
 
 def test_scaling_table_fits_each_phase_of_each_series():
     rows = pd.DataFrame([{"case": "c", "adapter": "a", "solver": "direct", "level": k, "n_dofs": n,
-                          "time_mesh": 1e-7 * n, "time_assembly": 1e-6 * n, "time_solve": 1e-9 * n**2,
+                          "time_mesh": 1e-7 * n, "time_assembly": 1e-6 * n,
+                          "time_solve": 1e-9 * n**2,
                           "time_postprocess": 2e-7 * n, "time_compute": 1e-6 * n + 1e-9 * n**2,
                           "time_wall": 1.0 + 1e-6 * n} for k, n in enumerate(DOFS)])
     table = scaling_table(rows, fit_levels=3)
@@ -98,7 +99,8 @@ def test_cost_to_reach_skips_a_failed_level():
 
 
 def test_fastest_to_target_picks_the_cheapest_and_says_when_no_one_reaches():
-    answers = fastest_to_target({"cheap": (CHEAP, ERROR), "steep": (STEEP, ERROR)}, [1e-2, 1e-4, 1e-6])
+    answers = fastest_to_target({"cheap": (CHEAP, ERROR), "steep": (STEEP, ERROR)},
+                                [1e-2, 1e-4, 1e-6])
     coarse, fine, unreachable = answers
     # at n = 100: cheap 1e-2 s, steep 1e-3 + 1e-3 = 2e-3 s → steep is faster
     assert coarse["fastest"] == "steep" and coarse["cost"] == pytest.approx(2e-3, rel=1e-12)
@@ -110,9 +112,11 @@ def test_fastest_to_target_picks_the_cheapest_and_says_when_no_one_reaches():
 
 
 def test_fastest_table_reports_an_unreached_target_with_the_smallest_error():
-    rows = pd.DataFrame([{"case": "c", "adapter": adapter, "solver": "direct", "level": k, "n_dofs": n,
-                          "time_wall": cost[k], "time_compute": cost[k], "l2_relative_error": ERROR[k]}
-                         for adapter, cost in (("cheap", CHEAP), ("steep", STEEP)) for k, n in enumerate(N)])
+    rows = pd.DataFrame([{"case": "c", "adapter": adapter, "solver": "direct", "level": k,
+                          "n_dofs": n, "time_wall": cost[k], "time_compute": cost[k],
+                          "l2_relative_error": ERROR[k]}
+                         for adapter, cost in (("cheap", CHEAP), ("steep", STEEP))
+                         for k, n in enumerate(N)])
     table = fastest_table(rows, [1e-4, 1e-6])
     wall = table[table["cost"] == "wall"].set_index("target l2")
     assert wall.loc["0.0001", "fastest"] == "cheap/direct"
@@ -144,18 +148,20 @@ def test_bench_usage_errors_exit_2(argv, capsys):
 
 def test_a_tiny_real_bench_writes_its_files_and_measures_the_right_errors(tmp_path, capsys):
     folder = tmp_path / "bench"
-    argv = ["bench", "--cases", "manufactured2d", "--levels", "0,1", "--adapters", "reference,skfem",
-            "--repeats", "1", "--report-dir", str(folder), "--quiet"]
+    argv = ["bench", "--cases", "manufactured2d", "--levels", "0,1",
+            "--adapters", "reference,skfem", "--repeats", "1", "--report-dir", str(folder),
+            "--quiet"]
     assert main(argv) == EXIT_PASS
     printed = capsys.readouterr().out
     assert "Fastest to a target error" in printed and "Scaling exponents" in printed
     for name in ("index.md", "index.html", "results.csv", "runs.csv", "scaling.csv", "fastest.csv",
-                 "time_per_dof.csv", "bench.json", "phases.png", "work_precision_manufactured2d.png",
-                 "scaling_manufactured2d.png"):
+                 "time_per_dof.csv", "bench.json", "phases.png",
+                 "work_precision_manufactured2d.png", "scaling_manufactured2d.png"):
         assert (folder / name).is_file(), name
     assert "data:image/png;base64," in (folder / "index.html").read_text()
     results = pd.read_csv(folder / "results.csv")
-    assert len(results) == 2 * 2 * 2 and set(results["status"]) == {"ok"}  # levels × adapters × solvers
+    # levels × adapters × solvers
+    assert len(results) == 2 * 2 * 2 and set(results["status"]) == {"ok"}
     assert set(results["solver_name"]) == {"superlu", "cg+pyamg-sa"}
     assert (results["time_wall"] > 0).all() and (results["time_compute"] > 0).all()
     # the errors are those of the oracle's own solution, computed independently here
@@ -204,5 +210,6 @@ def test_a_failed_run_fails_the_bench_and_a_wrong_adapter_shows_its_own_error(tm
     assert results.loc["tests.test_bench:CrashingAdapter", "status"] == "failed"
     # the other plane mode solves another problem: its error against the exact solution must
     # differ from the oracle's by far more than round-off (it is each run's own displacement)
-    oracle, other = results.loc["reference", "l2_relative_error"], results.loc[wrong, "l2_relative_error"]
+    errors = results["l2_relative_error"]
+    oracle, other = errors.loc["reference"], errors.loc[wrong]
     assert abs(other - oracle) > 0.01 * oracle

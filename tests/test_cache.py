@@ -49,25 +49,29 @@ def test_key_changes_with_everything_that_determines_the_result():
 def test_key_changes_with_any_value_of_the_built_problem():
     problem = cases.build("square", 1)
     base = solve_key("skfem", problem, {}, 1, VERSIONS)
-    stiffer = dataclasses.replace(problem, material=dataclasses.replace(problem.material, E=2 * problem.material.E))
+    stiffer_material = dataclasses.replace(problem.material, E=2 * problem.material.E)
+    stiffer = dataclasses.replace(problem, material=stiffer_material)
     moved = problem.mesh.points.copy()
     moved[4] += 1e-12  # one interior coordinate, by far less than any tolerance
     assert base != solve_key("skfem", stiffer, {}, 1, VERSIONS)
-    assert base != solve_key("skfem", dataclasses.replace(problem, mesh=dataclasses.replace(problem.mesh, points=moved)),
-                             {}, 1, VERSIONS)
+    moved_problem = dataclasses.replace(problem,
+                                        mesh=dataclasses.replace(problem.mesh, points=moved))
+    assert base != solve_key("skfem", moved_problem, {}, 1, VERSIONS)
 
 
 def _square_solution(problem) -> Solution:
-    return dataclasses.replace(_solution(), displacement=np.ones((problem.mesh.n_nodes, 2)), reactions=None,
-                               extra={"code_manifest": {__file__: "x"}})
+    return dataclasses.replace(_solution(), displacement=np.ones((problem.mesh.n_nodes, 2)),
+                               reactions=None, extra={"code_manifest": {__file__: "x"}})
 
 
 def test_only_successful_results_are_cached(tmp_path, monkeypatch):
-    monkeypatch.setattr("femcheck.cache.changed_source", lambda manifest: None)  # code is not the subject here
+    # code is not the subject here
+    monkeypatch.setattr("femcheck.cache.changed_source", lambda manifest: None)
     problem = cases.build("square", 1)
     cache = ResultCache(tmp_path)
     cache.put("good", _square_solution(problem), problem)
-    cache.put("bad", Solution(adapter="skfem", case="square", level=1, status="failed", reason="boom"), problem)
+    failure = Solution(adapter="skfem", case="square", level=1, status="failed", reason="boom")
+    cache.put("bad", failure, problem)
     assert cache.get("good", problem) is not None
     assert cache.get("bad", problem) is None
     assert ResultCache(tmp_path, enabled=False).get("good", problem) is None
@@ -92,7 +96,8 @@ def test_peak_memory_of_a_child_is_its_own_not_its_parents():
 def test_an_entry_copied_under_another_key_is_not_served(tmp_path, monkeypatch):
     import shutil
 
-    monkeypatch.setattr("femcheck.cache.changed_source", lambda manifest: None)  # code is not the subject here
+    # code is not the subject here
+    monkeypatch.setattr("femcheck.cache.changed_source", lambda manifest: None)
     problem = cases.build("square", 1)
     cache = ResultCache(tmp_path)
     cache.put("key-a", _square_solution(problem), problem)
@@ -105,9 +110,10 @@ def test_an_entry_copied_under_another_key_is_not_served(tmp_path, monkeypatch):
 def test_a_displacement_of_the_wrong_shape_or_not_finite_is_never_cached(tmp_path):
     problem = cases.build("square", 1)
     cache = ResultCache(tmp_path)
-    flat = dataclasses.replace(_square_solution(problem), displacement=np.ones(2 * problem.mesh.n_nodes))
-    overflowed = dataclasses.replace(_square_solution(problem), displacement=np.full((problem.mesh.n_nodes, 2), np.inf))
-    unlisted = dataclasses.replace(_square_solution(problem), extra={})  # no code manifest from the child
+    good, n_nodes = _square_solution(problem), problem.mesh.n_nodes
+    flat = dataclasses.replace(good, displacement=np.ones(2 * n_nodes))
+    overflowed = dataclasses.replace(good, displacement=np.full((n_nodes, 2), np.inf))
+    unlisted = dataclasses.replace(good, extra={})  # no code manifest from the child
     for key, solution in (("flat", flat), ("overflowed", overflowed), ("unlisted", unlisted)):
         cache.put(key, solution, problem)
     assert list(tmp_path.iterdir()) == []
@@ -154,5 +160,6 @@ def test_the_error_norm_key_follows_the_displacement_and_the_exact_solution():
     assert base == norms_key("solve-key", problem, u.copy())
     assert base != norms_key("other-solve-key", problem, u)
     assert base != norms_key("solve-key", problem, u + 1e-15)
-    halved = dataclasses.replace(problem.exact, displacement=lambda x: 0.5 * problem.exact.displacement(x))
+    halved = dataclasses.replace(problem.exact,
+                                 displacement=lambda x: 0.5 * problem.exact.displacement(x))
     assert base != norms_key("solve-key", dataclasses.replace(problem, exact=halved), u)

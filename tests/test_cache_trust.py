@@ -59,7 +59,8 @@ def _write_case(folder: Path, E: float = 200.0, n: int = 8) -> Path:
 
 
 def _run_case_file(tmp_path: Path, case_file: Path, adapters=("reference", "skfem"), **kwargs):
-    result, _ = _run(tmp_path, case_names=[], case_files=[case_file], adapter_names=list(adapters), **kwargs)
+    result, _ = _run(tmp_path, case_names=[], case_files=[case_file], adapter_names=list(adapters),
+                     **kwargs)
     return result
 
 
@@ -82,7 +83,8 @@ def test_an_edited_youngs_modulus_is_solved_again(tmp_path):
     for name in ("reference", "skfem"):
         assert not after[name]["cached"]
         # linear elasticity with zero Dirichlet data: u ∝ 1/E exactly
-        assert after[name]["probe:corner_uy"] == pytest.approx(before[name]["probe:corner_uy"] / 2, rel=ROUNDOFF)
+        halved = before[name]["probe:corner_uy"] / 2
+        assert after[name]["probe:corner_uy"] == pytest.approx(halved, rel=ROUNDOFF)
 
 
 def test_a_replaced_mesh_file_with_another_node_count_is_solved_again(tmp_path):
@@ -112,7 +114,8 @@ def test_a_mesh_file_with_moved_nodes_is_solved_again(tmp_path):
     expected = reference.solve(fresh).displacement[probe.node, probe.component]
     for name in ("reference", "skfem"):
         assert not after[name]["cached"]
-        assert after[name]["probe:corner_uy"] == pytest.approx(expected, rel=1e-10)  # SuperLU vs SuperLU
+        # SuperLU vs SuperLU
+        assert after[name]["probe:corner_uy"] == pytest.approx(expected, rel=1e-10)
 
 
 USER_ADAPTER = """\
@@ -148,7 +151,8 @@ def test_an_edited_user_adapter_module_is_solved_again_and_fails(tmp_path, monke
     after = _by_adapter(result)
     assert not after[adapters[1]]["cached"] and after["reference"]["cached"]
     assert after[adapters[1]]["max_diff_vs_oracle"] == pytest.approx(0.01, rel=1e-9)
-    assert any(check["adapter"] == adapters[1] and check["source"] == "oracle" for check in result.failures)
+    assert any(check["adapter"] == adapters[1] and check["source"] == "oracle"
+               for check in result.failures)
 
 
 def test_an_edited_project_module_the_child_imported_invalidates_its_results(tmp_path, monkeypatch):
@@ -165,7 +169,8 @@ def test_an_edited_project_module_the_child_imported_invalidates_its_results(tmp
     # the file's bytes as they would hash after an edit, without editing the repository
     monkeypatch.setattr(femcheck.cache, "file_sha256",
                         lambda path: "edited" if str(path) == validation else real_sha256(path))
-    assert not _by_adapter(_run_case_file(tmp_path, case_file, adapters=("reference",)))["reference"]["cached"]
+    result = _run_case_file(tmp_path, case_file, adapters=("reference",))
+    assert not _by_adapter(result)["reference"]["cached"]
 
 
 def test_an_upgraded_framework_invalidates_its_results(tmp_path, monkeypatch):
@@ -186,8 +191,10 @@ def test_adapters_report_the_versions_of_their_frameworks_before_solving():
 
     from adapters import get_adapter
 
-    assert get_adapter("skfem").framework_versions()["scikit-fem"] == importlib.metadata.version("scikit-fem")
-    assert get_adapter("fenicsx").framework_versions()["fenics-dolfinx"] == importlib.metadata.version("fenics-dolfinx")
+    version = importlib.metadata.version
+    assert get_adapter("skfem").framework_versions()["scikit-fem"] == version("scikit-fem")
+    assert (get_adapter("fenicsx").framework_versions()["fenics-dolfinx"]
+            == version("fenics-dolfinx"))
     assert set(get_adapter("reference").framework_versions()) == {"numpy", "scipy", "pyamg"}
 
 
@@ -226,7 +233,8 @@ path, writer, n_writes = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 failures = 0
 for i in range(n_writes):
     try:
-        save_solution(path, Solution("reference", "square", 0, displacement=np.full((400, 2), float(writer))))
+        written = np.full((400, 2), float(writer))
+        save_solution(path, Solution("reference", "square", 0, displacement=written))
         u = load_solution(path).displacement
         # complete and from one writer: the right shape, one value throughout
         failures += int(u.shape != (400, 2) or not np.all(u == u[0, 0]))
@@ -240,8 +248,9 @@ print(failures)
 def test_concurrent_writers_of_one_key_never_fail(tmp_path):
     path = tmp_path / "cache" / "one-key.npz"
     n_writes = 300
-    writers = [subprocess.Popen([sys.executable, "-c", WRITER, str(path), str(writer), str(n_writes)],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for writer in (1, 2, 3)]
+    writers = [subprocess.Popen([sys.executable, "-c", WRITER, str(path), str(writer),
+                                 str(n_writes)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True) for writer in (1, 2, 3)]
     outputs = [writer.communicate(timeout=300) for writer in writers]
     assert [int(out) for out, _ in outputs] == [0, 0, 0], [err[-500:] for _, err in outputs]
     assert sorted(p.name for p in path.parent.iterdir()) == ["one-key.npz"]  # no temporary left
@@ -264,7 +273,8 @@ def test_plots_are_cached_in_the_chosen_cache_dir_and_not_without_a_cache(tmp_pa
     run = dict(case_names=["manufactured2d"], levels=[0, 1], adapter_names=["reference", "skfem"])
     _run(tmp_path, cache_dir=tmp_path / "cache", **run)
     assert len(list((tmp_path / "cache" / "plots").glob("*.png"))) >= 2  # convergence, timings
-    _, index = _run(tmp_path / "uncached", cache_dir=tmp_path / "uncached-cache", use_cache=False, **run)
+    _, index = _run(tmp_path / "uncached", cache_dir=tmp_path / "uncached-cache", use_cache=False,
+                    **run)
     assert not (tmp_path / "uncached-cache").exists()
     assert list(index.parent.glob("*.png"))  # the report still has its plots
 
@@ -282,5 +292,6 @@ def test_the_child_lists_project_and_user_modules_but_no_installed_package(tmp_p
         print(json.dumps(imported_sources()))""")], capture_output=True, text=True, check=True)
     manifest = json.loads(child.stdout)
     assert str(user.resolve()) in manifest
-    assert str(Path(imported_sources.__code__.co_filename).resolve()) in manifest  # femcheck/cache.py
+    cache_source = Path(imported_sources.__code__.co_filename).resolve()  # femcheck/cache.py
+    assert str(cache_source) in manifest
     assert not [path for path in manifest if "site-packages" in path or "/numpy/" in path]

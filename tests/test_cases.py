@@ -346,5 +346,6 @@ def test_mesh_file_errors_name_the_problem(tmp_path):
     (tmp_path / "nogroup.toml").write_text(
         'mesh = "plate.msh"\nE = 1.0\nnu = 0.3\nplane = "strain"\n'
         '[[dirichlet]]\nboundary = "top"\n')
-    with pytest.raises(cases.CaseError, match=r"dirichlet\[0\].boundary: .*'top'.*\['left', 'right'\]"):
+    expected = r"dirichlet\[0\].boundary: .*'top'.*\['left', 'right'\]"
+    with pytest.raises(cases.CaseError, match=expected):
         cases.load_case(tmp_path / "nogroup.toml")

@@ -44,9 +44,11 @@ def test_argparse_errors_exit_2():
 
 
 def test_help_and_list_work_from_the_console_script():
-    help_text = subprocess.run([sys.executable, "-m", "femcheck", "--help"], capture_output=True, text=True)
+    help_text = subprocess.run([sys.executable, "-m", "femcheck", "--help"], capture_output=True,
+                               text=True)
     assert help_text.returncode == 0 and "femcheck run" in help_text.stdout
-    listing = subprocess.run([sys.executable, "-m", "femcheck", "list"], capture_output=True, text=True)
+    listing = subprocess.run([sys.executable, "-m", "femcheck", "list"], capture_output=True,
+                             text=True)
     assert listing.returncode == 0
     for name in ("cantilever", "manufactured3d", "reference", "skfem", "fenicsx"):
         assert name in listing.stdout
@@ -118,7 +120,8 @@ def test_rigid_shift_is_diagnosed_as_a_boundary_condition_mismatch(tmp_path):
 
 def test_a_crashing_adapter_fails_the_run_but_keeps_the_others(tmp_path):
     result, _ = _run(tmp_path, case_names=["square"], levels=[0],
-                     adapter_names=["reference", "tests.test_adapters_isolation:CrashingAdapter", "skfem"])
+                     adapter_names=["reference", "tests.test_adapters_isolation:CrashingAdapter",
+                                    "skfem"])
     statuses = {r["adapter"]: r["status"] for r in result.rows}
     assert statuses["reference"] == "ok" and statuses["skfem"] == "ok"
     assert statuses["tests.test_adapters_isolation:CrashingAdapter"] == "failed"
@@ -130,7 +133,8 @@ def test_a_case_loaded_from_a_mesh_file_runs_through_every_adapter(tmp_path):
 
     example = Path(__file__).resolve().parent.parent / "examples" / "plate.toml"
     argv = ["run", "--case-file", str(example), "--report-dir", str(tmp_path / "report"),
-            "--cache-dir", str(tmp_path / "cache"), "--baseline-dir", str(tmp_path / "baselines"), "--quiet"]
+            "--cache-dir", str(tmp_path / "cache"), "--baseline-dir", str(tmp_path / "baselines"),
+            "--quiet"]
     assert main(argv) == EXIT_PASS
     rows = pd.read_csv(tmp_path / "report" / "results.csv")
     assert set(rows["case"]) == {"plate"}

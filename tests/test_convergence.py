@@ -76,7 +76,8 @@ def test_manufactured_2d_rates(params):
     finest = slice(2, None)
     assert observed_order(table["h"][finest], table["l2"][finest]) == pytest.approx(2.0, abs=0.1)
     assert observed_order(table["h"][finest], table["h1"][finest]) == pytest.approx(1.0, abs=0.1)
-    assert observed_order(table["h"][finest], table["energy"][finest]) == pytest.approx(1.0, abs=0.1)
+    assert (observed_order(table["h"][finest], table["energy"][finest])
+            == pytest.approx(1.0, abs=0.1))
     assert table["l2_rel"][-1] < 2e-3  # and the error really goes to zero
 
 
@@ -93,7 +94,8 @@ def test_manufactured_3d_rates():
     finest = slice(2, None)
     assert observed_order(table["h"][finest], table["l2"][finest]) == pytest.approx(2.0, abs=0.1)
     assert observed_order(table["h"][finest], table["h1"][finest]) == pytest.approx(1.0, abs=0.1)
-    assert observed_order(table["h"][finest], table["energy"][finest]) == pytest.approx(1.0, abs=0.1)
+    assert (observed_order(table["h"][finest], table["energy"][finest])
+            == pytest.approx(1.0, abs=0.1))
     pairwise = np.diff(np.log(table["l2"])) / np.diff(np.log(table["h"]))
     assert np.all(np.diff(pairwise) > 0), pairwise  # approaching order 2 from below
 

@@ -207,7 +207,8 @@ def test_frequencies_converge_to_euler_bernoulli(framework):
     extrapolated = error[-1] - differences[-1] / 3
     p = cases.build("slender_cantilever", 0).params
     beta = np.asarray(CANTILEVER_BETA_L[:3])
-    timoshenko = 0.5 * beta**2 * (p["D"] ** 2 / 12 / p["L"] ** 2) * (1 + 2 * (1 + p["nu"]) / (5 / 6))
+    slenderness = p["D"] ** 2 / 12 / p["L"] ** 2
+    timoshenko = 0.5 * beta**2 * slenderness * (1 + 2 * (1 + p["nu"]) / (5 / 6))
     assert np.all(np.abs(extrapolated + timoshenko) <= 0.005), (extrapolated, -timoshenko)
 
 

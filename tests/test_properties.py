@@ -111,7 +111,8 @@ def test_strain_energy_is_half_the_external_work(problem):
     solution = reference.solve(problem)
     # Clapeyron for zero Dirichlet values: ½uᵀKu = ½fᵀu, since Ku = f on the free dofs and
     # u = 0 on the constrained ones; round-off × κ
-    assert abs(solution.strain_energy - 0.5 * solution.external_work) <= 1e-10 * abs(solution.strain_energy)
+    energy = solution.strain_energy
+    assert abs(energy - 0.5 * solution.external_work) <= 1e-10 * abs(energy)
 
 
 @settings(**SETTINGS)
@@ -141,7 +142,8 @@ def test_a_wrong_plane_mode_is_caught_by_the_agreement_property():
     left = facets[np.all(points[facets][..., 0] == 0.0, axis=1)]
     problem = Problem(name="random", level=0, mesh=Mesh(points, cells, {"left": left}),
                       material=Material(E=1.0, nu=0.3, plane="strain"),
-                      dirichlet=(Dirichlet("left", (0, 1)),), body_forces=(BodyForce(np.array([1.0, -1.0])),))
+                      dirichlet=(Dirichlet("left", (0, 1)),),
+                      body_forces=(BodyForce(np.array([1.0, -1.0])),))
     oracle = reference.solve(problem)
     wrong = SkfemAdapter().solve(problem, {"solver": "direct", "plane": "stress"})
     # plane stress is softer by O(ν²) ≈ 10 %: far above any round-off tolerance

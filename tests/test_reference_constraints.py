@@ -23,7 +23,8 @@ def loaded_problem(dim: int) -> Problem:
     lifted = np.zeros((mesh.n_nodes, dim))
     lifted[:, 1] = 0.01 * mesh.points[:, 1] + 0.02  # non-zero, non-constant prescribed values
     return Problem("loaded", 0, mesh, material,
-                   dirichlet=(Dirichlet("left", tuple(range(dim))), Dirichlet("right", (1,), lifted)),
+                   dirichlet=(Dirichlet("left", tuple(range(dim))),
+                              Dirichlet("right", (1,), lifted)),
                    tractions=(Traction("top", np.array(traction)),),
                    body_forces=(BodyForce(np.array(gravity)),),
                    point_loads=(PointLoad(int(mesh.n_nodes // 2), np.array(point)),))
@@ -89,7 +90,8 @@ def test_cg_with_lagrange_is_refused():
 def test_conflicting_prescribed_values_are_found_at_every_scale(size):
     # values 1 % apart conflict whether they are nanometres or kilometres
     problem = loaded_problem(2)
-    low, high = np.full((problem.mesh.n_nodes, 2), size), np.full((problem.mesh.n_nodes, 2), 1.01 * size)
+    shape = (problem.mesh.n_nodes, 2)
+    low, high = np.full(shape, size), np.full(shape, 1.01 * size)
     bad = Problem("bad", 0, problem.mesh, problem.material,
                   dirichlet=(Dirichlet("left", (0, 1), low), Dirichlet("top", (1,), high)))
     with pytest.raises(ValueError, match="conflicting"):

@@ -67,7 +67,8 @@ def test_element_matrices_equal_BtDB(dim):
     else:
         J_lambda, J_mu = tetrahedron.connection_matrices(points, cells)
     grads = eth_gradients(points, cells)
-    measure = np.abs(np.linalg.det(np.swapaxes(points[cells[:, :-1]] - points[cells[:, -1:]], 1, 2)))
+    edges = points[cells[:, :-1]] - points[cells[:, -1:]]
+    measure = np.abs(np.linalg.det(np.swapaxes(edges, 1, 2)))
     measure /= {2: 2.0, 3: 6.0}[dim]
     B = voigt_B(grads)
     I_lambda, I_mu = voigt_I(dim)

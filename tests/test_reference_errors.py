@@ -41,11 +41,16 @@ def linear_exact(dim: int) -> ExactSolution:
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_linear_exact_solution_has_zero_error_and_energy_norm_is_uKu(dim):
-    mesh = rectangle_mesh(3, 3, jitter=0.3, seed=11) if dim == 2 else box_mesh(2, 2, 2, jitter=0.2, seed=12)
-    material = Material(E=5.0, nu=0.3, plane="stress", thickness=0.5) if dim == 2 else Material(E=5.0, nu=0.3)
+    if dim == 2:
+        mesh = rectangle_mesh(3, 3, jitter=0.3, seed=11)
+        material = Material(E=5.0, nu=0.3, plane="stress", thickness=0.5)
+    else:
+        mesh = box_mesh(2, 2, 2, jitter=0.2, seed=12)
+        material = Material(E=5.0, nu=0.3)
     exact = linear_exact(dim)
     problem = Problem("linear", 0, mesh, material, exact=exact,
-                      dirichlet=(Dirichlet("boundary", tuple(range(dim)), exact.displacement(mesh.points)),))
+                      dirichlet=(Dirichlet("boundary", tuple(range(dim)),
+                                           exact.displacement(mesh.points)),))
     u = solve(problem).displacement
     norms = error_norms(problem, u)
     for name in ("l2", "h1", "energy"):  # patch test exactness: rounding only
@@ -79,7 +84,8 @@ def test_interpolation_errors_converge_at_the_p1_rates():
     def grad(x):
         s, c = np.sin(np.pi * x[:, 0]), np.cos(np.pi * x[:, 0])
         t = -np.sin(x[:, 0] + x[:, 1])
-        return np.stack([np.column_stack([np.pi * c * x[:, 1], s]), np.column_stack([t, t])], axis=1)
+        return np.stack([np.column_stack([np.pi * c * x[:, 1], s]), np.column_stack([t, t])],
+                        axis=1)
 
     errors = []
     for n in (8, 16, 32):

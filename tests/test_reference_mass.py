@@ -12,7 +12,8 @@ RHO, H = 2.5, 0.3
 
 
 def problems():
-    yield Problem("rod", 0, interval_mesh(7, 2.0), Material(E=1.0, nu=0.0, thickness=H, rho=RHO)), 2.0 * H
+    yield (Problem("rod", 0, interval_mesh(7, 2.0),
+                   Material(E=1.0, nu=0.0, thickness=H, rho=RHO)), 2.0 * H)
     yield (Problem("rect", 0, rectangle_mesh(4, 3, (2.0, 1.5), jitter=0.3, seed=8),
                    Material(E=1.0, nu=0.3, plane="stress", thickness=H, rho=RHO)), 3.0 * H)
     yield (Problem("box", 0, box_mesh(2, 3, 2, (1.0, 1.5, 0.5), jitter=0.25, seed=9),

@@ -52,7 +52,8 @@ def test_plane_stress_lambda_formula():
     assert lam == pytest.approx(NU * E / ((1 + NU) * (1 - 2 * NU)), rel=1e-15)
     assert mu == pytest.approx(E / (2 * (1 + NU)), rel=1e-15)
     assert plane_stress_lambda(lam, mu) == pytest.approx(NU * E / (1 - NU**2), rel=1e-14)
-    assert effective_lame(Material(E, NU, plane="stress"))[0] == pytest.approx(NU * E / (1 - NU**2), rel=1e-14)
+    plane_stress = effective_lame(Material(E, NU, plane="stress"))[0]
+    assert plane_stress == pytest.approx(NU * E / (1 - NU**2), rel=1e-14)
     assert effective_lame(Material(E, NU, plane="strain"))[0] == pytest.approx(lam, rel=1e-15)
 
 

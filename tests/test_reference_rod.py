@@ -42,8 +42,8 @@ def test_self_weight_nodal_values_are_exact():
     f = 0.7
     solution = solve(bar(7, body_forces=(BodyForce(np.array([f])),)))
     points = interval_mesh(7, LENGTH).points[:, 0]
-    np.testing.assert_allclose(solution.displacement[:, 0], f * (LENGTH * points - points**2 / 2) / E,
-                               rtol=1e-12, atol=1e-15)
+    exact = f * (LENGTH * points - points**2 / 2) / E
+    np.testing.assert_allclose(solution.displacement[:, 0], exact, rtol=1e-12, atol=1e-15)
     assert solution.reactions[0, 0] == pytest.approx(-f * AREA * LENGTH, rel=1e-12)
 
 

@@ -40,7 +40,8 @@ def test_markdown_has_every_block_in_order(tmp_path):
     assert "**FAIL: 1 failure**" in lines and "Command: `femcheck x --y 1`" in lines
     assert "## Study <1>" in lines and "_study, 1.0 s_" in lines and "### numbers" in lines
     assert lines.index("- **OK** fine") < lines.index("- **FAIL** x < y broke")
-    assert "| a\\|b | 1.23e-03 | 3 |" in lines  # a pipe in a cell is escaped; small floats in e-form
+    # a pipe in a cell is escaped; small floats in e-form
+    assert "| a\\|b | 1.23e-03 | 3 |" in lines
     assert "![plot_a](plot_a.png)" in lines
 
 
@@ -69,4 +70,5 @@ def test_write_page_writes_both_files(tmp_path):
 
 def test_jsonable_turns_numpy_and_non_finite_values_into_json():
     value = {1: (np.float64(0.5), np.int64(2), np.bool_(True), math.nan, -math.inf)}
-    assert json.loads(json.dumps(jsonable(value), allow_nan=False)) == {"1": [0.5, 2, True, None, None]}
+    round_trip = json.loads(json.dumps(jsonable(value), allow_nan=False))
+    assert round_trip == {"1": [0.5, 2, True, None, None]}

@@ -39,7 +39,8 @@ def test_fenicsx_on_two_ranks_works_when_a_rank_holds_no_cells(case):
     assert parallel.n_ranks == 2
     scale = abs(serial.displacement).max()
     assert abs(parallel.displacement - serial.displacement).max() <= ROUND_OFF * scale
-    assert abs(parallel.strain_energy - serial.strain_energy) <= ROUND_OFF * abs(serial.strain_energy)
+    energy = serial.strain_energy
+    assert abs(parallel.strain_energy - energy) <= ROUND_OFF * abs(energy)
 
 
 def test_locate_facets_on_a_rank_without_facets_finds_none():
@@ -58,7 +59,8 @@ FAULTS = "tests.fault_adapters"
 
 def _argv(tmp_path, *extra, adapters="reference", report=None, baselines=None):
     return ["run", "--cases", "square", "--levels", "0", "--adapters", adapters, "--quiet",
-            "--report-dir", str(report or tmp_path / "report"), "--cache-dir", str(tmp_path / "cache"),
+            "--report-dir", str(report or tmp_path / "report"),
+            "--cache-dir", str(tmp_path / "cache"),
             "--baseline-dir", str(baselines or tmp_path / "baselines"), *extra]
 
 
@@ -70,7 +72,8 @@ def a_file(tmp_path):
 
 
 @pytest.mark.parametrize("where", ["is-a-file", "under-a-file"])
-def test_an_unwritable_report_folder_is_a_usage_error_before_solving(tmp_path, a_file, where, capsys):
+def test_an_unwritable_report_folder_is_a_usage_error_before_solving(tmp_path, a_file, where,
+                                                                      capsys):
     # as root, permission bits are ignored: a path that is, or lies under, a regular file
     # is what cannot be written whoever runs the test
     report = a_file if where == "is-a-file" else a_file / "report"
@@ -136,7 +139,8 @@ def test_a_users_adapter_is_imported_from_the_current_directory(tmp_path, monkey
     user.mkdir()
     (user / "mine.py").write_text(MY_FEM)
     # a stray module of a project package's name must not replace the project's own
-    (user / "cases.py").write_text("raise RuntimeError('the user folder shadowed femcheck cases')\n")
+    (user / "cases.py").write_text(
+        "raise RuntimeError('the user folder shadowed femcheck cases')\n")
     monkeypatch.chdir(user)
     monkeypatch.delenv("PYTHONPATH", raising=False)
     assert main(_argv(tmp_path, adapters="reference,mine:MyFem")) == EXIT_PASS
@@ -147,15 +151,19 @@ def test_a_users_adapter_is_imported_from_the_current_directory(tmp_path, monkey
 
 @pytest.mark.parametrize("adapter, files, expected", [
     ("nosuch:MyFem", {}, "ModuleNotFoundError: No module named 'nosuch'"),
-    ("mine:Missing", {"mine.py": MY_FEM}, "AttributeError: module 'mine' has no attribute 'Missing'"),
+    ("mine:Missing", {"mine.py": MY_FEM},
+     "AttributeError: module 'mine' has no attribute 'Missing'"),
     ("broken:MyFem", {"broken.py": "def f(:\n"}, "SyntaxError"),
     ("failing:MyFem", {"failing.py": "import numpy\nraise ImportError('needs libfoo.so')\n"},
      "ImportError: needs libfoo.so"),
     (f"{FAULTS}:NotAnAdapter", {}, "not a subclass of adapters.base.Adapter"),
     ("mine:", {"mine.py": MY_FEM}, "expected 'module:Class'"),
-    ("slow:MyFem", {"slow.py": "import time\ntime.sleep(600)\n"}, "importing it took more than 3 s"),
-], ids=["no-module", "no-class", "syntax", "import-error", "not-an-adapter", "no-class-name", "hangs"])
-def test_an_adapter_that_fails_to_import_is_a_usage_error(tmp_path, monkeypatch, capsys, adapter, files, expected):
+    ("slow:MyFem", {"slow.py": "import time\ntime.sleep(600)\n"},
+     "importing it took more than 3 s"),
+], ids=["no-module", "no-class", "syntax", "import-error", "not-an-adapter", "no-class-name",
+        "hangs"])
+def test_an_adapter_that_fails_to_import_is_a_usage_error(tmp_path, monkeypatch, capsys, adapter,
+                                                          files, expected):
     for name, text in files.items():
         (tmp_path / name).write_text(text)
     monkeypatch.chdir(tmp_path)
@@ -165,7 +173,8 @@ def test_an_adapter_that_fails_to_import_is_a_usage_error(tmp_path, monkeypatch,
     error = capsys.readouterr().err
     assert error.count(f"femcheck: error: --adapters {adapter}: cannot import it: ") == 1
     assert expected in error and "Traceback" not in error
-    assert not (tmp_path / "cache").exists() and not (tmp_path / "report").exists()  # before solving
+    # before solving
+    assert not (tmp_path / "cache").exists() and not (tmp_path / "report").exists()
 
 
 # ---------------------------------------------------------------- hangs and interrupts
@@ -183,10 +192,11 @@ def _alive(pid: int) -> bool:
 def _femcheck(tmp_path, adapters: str, *extra: str, **env_vars: str) -> subprocess.Popen:
     """``femcheck run`` in its own process, with its temporary folders under tmp_path/tmp."""
     (tmp_path / "tmp").mkdir(exist_ok=True)
-    env = dict(os.environ, TMPDIR=str(tmp_path / "tmp"), FEMCHECK_TEST_PID_FILE=str(tmp_path / "pids"),
-               **env_vars)
-    return subprocess.Popen([sys.executable, "-m", "femcheck", *_argv(tmp_path, *extra, adapters=adapters)],
-                            cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    env = dict(os.environ, TMPDIR=str(tmp_path / "tmp"),
+               FEMCHECK_TEST_PID_FILE=str(tmp_path / "pids"), **env_vars)
+    command = [sys.executable, "-m", "femcheck", *_argv(tmp_path, *extra, adapters=adapters)]
+    return subprocess.Popen(command, cwd=REPO, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
 
 
 def _recorded_pids(tmp_path, within: float) -> list[int]:
@@ -213,7 +223,8 @@ def test_an_interrupt_ends_the_harness_its_children_and_their_folders(tmp_path, 
     assert f"interrupted by {signal.Signals(signum).name}" in stderr and "Traceback" not in stderr
     assert not _alive(worker)  # the isolated child went with the harness
     assert list((tmp_path / "tmp").glob("femcheck-*")) == []  # and its temporary folder too
-    assert not (tmp_path / "report").exists() and not any(".partial-" in p.name for p in tmp_path.iterdir())
+    assert not (tmp_path / "report").exists()
+    assert not any(".partial-" in p.name for p in tmp_path.iterdir())
 
 
 def test_hanging_available_and_can_solve_are_failures_after_the_timeout(tmp_path):
@@ -258,10 +269,12 @@ def test_an_interrupt_ends_an_mpirun_job_with_all_its_ranks(tmp_path):
 def test_an_interrupt_during_the_adapter_import_check_ends_the_import_child(tmp_path):
     user = tmp_path / "user"
     user.mkdir()
-    (user / "slowimport.py").write_text("import os, time\n"
-                                        "open(os.environ['FEMCHECK_TEST_PID_FILE'], 'a').write(f'{os.getpid()}\\n')\n"
-                                        "time.sleep(3600)\n")
-    harness = _femcheck(tmp_path, "reference,slowimport:MyFem", "--timeout", "600", PYTHONPATH=str(user))
+    (user / "slowimport.py").write_text(
+        "import os, time\n"
+        "open(os.environ['FEMCHECK_TEST_PID_FILE'], 'a').write(f'{os.getpid()}\\n')\n"
+        "time.sleep(3600)\n")
+    harness = _femcheck(tmp_path, "reference,slowimport:MyFem", "--timeout", "600",
+                        PYTHONPATH=str(user))
     try:
         [importer] = _recorded_pids(tmp_path, within=60)
         harness.send_signal(signal.SIGTERM)
@@ -276,13 +289,15 @@ def test_a_user_adapter_that_cannot_be_imported_is_tried_once_per_run(tmp_path, 
     # run_suite without the CLI's import check: every case level fails, but the hanging
     # import is waited for once, not once per case level
     imports = tmp_path / "imports.txt"
-    (tmp_path / "slow.py").write_text(f"import time\nopen({str(imports)!r}, 'a').write('imported\\n')\n"
-                                      "time.sleep(600)\n")
+    (tmp_path / "slow.py").write_text(
+        f"import time\nopen({str(imports)!r}, 'a').write('imported\\n')\ntime.sleep(600)\n")
     monkeypatch.chdir(tmp_path)
-    result, _ = run_suite(case_names=["square"], levels=[0, 1, 2], adapter_names=["reference", "slow:MyFem"],
-                          timeout=2, report_dir=tmp_path / "report", cache_dir=tmp_path / "cache",
+    result, _ = run_suite(case_names=["square"], levels=[0, 1, 2],
+                          adapter_names=["reference", "slow:MyFem"], timeout=2,
+                          report_dir=tmp_path / "report", cache_dir=tmp_path / "cache",
                           baseline_dir=tmp_path / "baselines", quiet=True)
     assert imports.read_text().split() == ["imported"]
     slow = [row for row in result.rows if row["adapter"] == "slow:MyFem"]
     assert len(slow) == 3
-    assert all(row["status"] == "failed" and "importing it took more than 2 s" in row["reason"] for row in slow)
+    assert all(row["status"] == "failed" and "importing it took more than 2 s" in row["reason"]
+               for row in slow)

@@ -60,7 +60,8 @@ def test_cantilever3d_carries_its_recipe_only_when_unperturbed():
     assert recipe.groups == {"clamped": "xmin", "tip": "xmax"}
     probe_name, probe_point, component = recipe.probes[0]
     probe = problem.probes[probe_name]
-    assert (probe.component, problem.mesh.points[probe.node].tolist()) == (component, list(probe_point))
+    assert probe.component == component
+    assert problem.mesh.points[probe.node].tolist() == list(probe_point)
     assert getattr(cases.build("cantilever3d", 0, perturb=0.2).mesh, "recipe", None) is None
 
 

@@ -31,14 +31,16 @@ def called_functions(action) -> set[str]:
 # The global mass (inertia) assemblies: the oracle's, scikit-fem's mass form, the
 # frameworks' matrix assembly for dynamics. (The local ∫NᵢNⱼ of a facet, simplex.scalar_mass,
 # is how tractions are integrated and is rightly called by a static solve.)
-MASS_ASSEMBLIES = {"mass_matrix", "lumped_mass_matrix", "mass", "assemble_matrices", "dynamic_system"}
+MASS_ASSEMBLIES = {"mass_matrix", "lumped_mass_matrix", "mass", "assemble_matrices",
+                   "dynamic_system"}
 
 
 def mass_calls(names: set[str]) -> set[str]:
     return {n for n in names if n.rsplit(":", 1)[1] in MASS_ASSEMBLIES}
 
 
-@pytest.mark.parametrize("adapter", ["reference", "skfem", pytest.param("fenicsx", marks=pytest.mark.fenicsx)])
+@pytest.mark.parametrize("adapter", ["reference", "skfem",
+                                     pytest.param("fenicsx", marks=pytest.mark.fenicsx)])
 @pytest.mark.parametrize("case", ["cantilever", "cantilever3d"])
 def test_a_static_solve_assembles_no_mass_matrix(adapter, case):
     problem = cases.build(case, 0)

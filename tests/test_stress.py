@@ -93,8 +93,8 @@ def test_stream_solution_is_divergence_free_and_converges():
     gradient = stream_gradient(x)
     assert np.abs(gradient[:, 0, 0] + gradient[:, 1, 1]).max() <= 1e-15
     step = 1e-6
-    numeric = np.stack([(stream_displacement(x + step * e) - stream_displacement(x - step * e)) / (2 * step)
-                        for e in np.eye(2)], axis=2)
+    numeric = np.stack([(stream_displacement(x + step * e) - stream_displacement(x - step * e))
+                        / (2 * step) for e in np.eye(2)], axis=2)
     np.testing.assert_allclose(numeric, gradient, atol=1e-9)  # central differences: O(step²)
     from femcheck.stress.locking import displacement_fraction
 
@@ -159,8 +159,10 @@ def test_quality_measures_of_known_shapes():
     one = np.array([[0, 1, 2]]), np.array([[0, 1, 2, 3]])
     assert radius_ratio(equilateral, one[0])[0] == pytest.approx(1.0, rel=1e-14)
     assert radius_ratio(regular, one[1])[0] == pytest.approx(1.0, rel=1e-14)
-    np.testing.assert_allclose(simplex_angles(regular, one[1]), math.degrees(math.acos(1 / 3)), rtol=1e-14)
-    sliver = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 1e-3]], float)  # four nearly coplanar
+    np.testing.assert_allclose(simplex_angles(regular, one[1]), math.degrees(math.acos(1 / 3)),
+                               rtol=1e-14)
+    # four nearly coplanar
+    sliver = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 1e-3]], float)
     assert radius_ratio(sliver, one[1])[0] < 1e-2
     assert simplex_angles(sliver, one[1]).max() > 179.0
     assert radius_ratio(np.array([[0, 0], [1, 0], [2, 0]], float), one[0])[0] == 0.0  # degenerate
@@ -171,8 +173,9 @@ def test_cap_and_stretched_meshes_have_the_stated_angles():
         caps = simplex_angles(cap_mesh(4, ratio).points, cap_mesh(4, ratio).cells)
         assert caps.max() == pytest.approx(2 * math.degrees(math.atan(ratio / 2)), rel=1e-12)
         np.testing.assert_allclose(caps.sum(axis=1), 180.0, rtol=1e-12)
-        assert simplex_angles(stretched_mesh(4, ratio).points, stretched_mesh(4, ratio).cells).max() \
-            == pytest.approx(90.0, rel=1e-12)
+        stretched = stretched_mesh(4, ratio)
+        assert (simplex_angles(stretched.points, stretched.cells).max()
+                == pytest.approx(90.0, rel=1e-12))
 
 
 # --- the command -----------------------------------------------------------------------------
@@ -187,7 +190,8 @@ def test_stress_command_writes_its_report(tmp_path):
         assert (folder / name).is_file(), name
     record = json.loads((folder / "results.json").read_text())
     assert set(record) == {"locking", "quality", "scaling"}
-    assert any(f["status"] == "warn" and "LOCKS" in f["text"] for f in record["locking"]["findings"])
+    assert any(f["status"] == "warn" and "LOCKS" in f["text"]
+               for f in record["locking"]["findings"])
     assert "data:image/png;base64" in (folder / "index.html").read_text()
 
 

@@ -332,7 +332,8 @@ def test_single_node_fully_fixed_leaves_rotation_free(square):
     points, cells = square.mesh.points, square.mesh.cells
     _, free = rigid_modes.free_rigid_body_motions(points, cells, np.array([4, 4]), np.array([0, 1]))
     assert free == {0: ["rotation about z"]}
-    _, free = rigid_modes.free_rigid_body_motions(points, cells, np.array([4, 4, 0]), np.array([0, 1, 1]))
+    _, free = rigid_modes.free_rigid_body_motions(points, cells, np.array([4, 4, 0]),
+                                                  np.array([0, 1, 1]))
     assert free == {}  # a second node fixed in y stops the rotation
 
 

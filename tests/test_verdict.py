@@ -15,8 +15,10 @@ def _frame(energy: float, probe: float, max_u: float) -> pd.DataFrame:
 @pytest.mark.parametrize("scale", [1e-9, 1.0, 1e9])
 def test_a_relative_change_of_1e_minus_6_fails_at_every_scale(tmp_path, scale):
     _baseline_checks(_frame(scale, scale, scale), tmp_path, update=True)
-    assert all(r["passed"] for r in _baseline_checks(_frame(scale, scale, scale), tmp_path, update=False))
-    changed = _baseline_checks(_frame(scale * (1 + 1e-6), scale * (1 + 1e-6), scale), tmp_path, update=False)
+    unchanged = _baseline_checks(_frame(scale, scale, scale), tmp_path, update=False)
+    assert all(r["passed"] for r in unchanged)
+    changed_value = scale * (1 + 1e-6)
+    changed = _baseline_checks(_frame(changed_value, changed_value, scale), tmp_path, update=False)
     assert not any(r["passed"] for r in changed)  # energy and probe both caught
 
 
