@@ -15,9 +15,8 @@ middle third is a union of facets, and even, so the top centre is a node: probe 
 ``slender_cantilever`` — a beam [0, L] × [−D/2, D/2] in plane stress, clamped at x = 0
 (group "clamped"), with a small uniform axial pull P on x = L (group "tip") so it is a static
 case too; probe "tip_ux". The load is axial on purpose: a slender beam's bending response is
-a small difference of large element terms, sensitive to the rounding of K's entries at
-~1e-10 relative for L/D = 20 (so two correct codes differ by that much under an end shear),
-while the static cross-checks compare at 1e-10. For modal checks against Euler–Bernoulli,
+too sensitive to the rounding of K's entries for the static cross-checks' 1e-10
+(docs/decisions.md). For modal checks against Euler–Bernoulli,
 ``euler_bernoulli_frequencies``: ω_n = (β_nL)² sqrt(EI/(ρA L⁴)) (thickness cancels).
 """
 

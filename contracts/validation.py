@@ -6,11 +6,9 @@ do. A solver handed an invalid Problem would otherwise return NaNs, a singular-m
 traceback, or, worst, a plausible wrong answer (an inverted triangle silently flips the sign
 of its load; a free rigid-body mode makes iterative solvers drift).
 
-All checks are vectorised over elements, nodes and constrained dofs: validating a mesh
-with a million dofs (1.9 million tetrahedra) takes about 5 s, 1.7 s of it the tangle check
-(sorting 7.7 million facets). The module also holds the mesh-topology primitives
-the checks need (signed measures, element facets, boundary facets); ``cases.meshes`` reuses
-them.
+All checks are vectorised over elements, nodes and constrained dofs (docs/decisions.md
+gives their cost on a large mesh). The mesh-topology primitives they use (signed measures,
+element facets, boundary facets) are in ``contracts.geometry``.
 
 Check order (the first failure is reported): array shapes → finite coordinates → cell
 indices → unreferenced nodes → duplicate nodes → degenerate elements → inverted elements →

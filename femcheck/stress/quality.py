@@ -18,10 +18,8 @@ in different ways, to show which measure predicts the error (Babuška & Aziz 197
   between two rows are isosceles caps with apex angle 2·atan(r/2) → 180°;
 - "tets": the 3D manufactured problem on Kuhn and five-tet cubes, perturbed (dihedral angles).
 
-Measured (n = 8): the stretched right triangles keep their H1 error (0.19) down to a
-minimum angle of 3.6° (radius ratio 0.12), while the caps' error grows from 0.18 to 0.69
-as their maximum angle goes to 166° (radius ratio 0.03): the radius ratio flags both, the
-maximum angle separates them.
+The radius ratio flags both "stretched" and "caps"; only the maximum angle separates them
+(the numbers that showed it are in docs/decisions.md).
 """
 
 from __future__ import annotations
