@@ -18,8 +18,8 @@ import scipy.sparse.linalg as spla
 
 from contracts.dynamic_system import DynamicSystem, damping_constants
 from contracts.problem import Problem, nodal_field
-from contracts.solution import Solution, SolverInfo, peak_memory_mb
 from contracts.rigid_modes import rigid_body_modes
+from contracts.solution import Solution, SolverInfo, peak_memory_mb
 
 from .base import Adapter, library_versions, module_available
 from .material import lame_parameters, thickness
@@ -192,7 +192,8 @@ class SkfemAdapter(Adapter):
 
         start = time.perf_counter()
         system = assemble(problem, plane=options.get("plane"), mesh=mesh)
-        A, b, x, free = skfem.condense(system.K, system.f, x=system.prescribed, D=system.constrained)
+        A, b, x, free = skfem.condense(system.K, system.f, x=system.prescribed,
+                                       D=system.constrained)
         timings["assembly"] = time.perf_counter() - start
 
         start = time.perf_counter()

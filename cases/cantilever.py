@@ -32,10 +32,10 @@ from functools import partial
 
 import numpy as np
 
-from cases.meshes import (BoxRecipe, node_at, perturb as perturbed, recipe_box, rectangle,
-                          with_groups)
+from cases.meshes import BoxRecipe, node_at, recipe_box, rectangle, with_groups
+from cases.meshes import perturb as perturbed
 from cases.registry import CaseError, case, positive
-from contracts.problem import Dirichlet, ExactSolution, Material, Mesh, Problem, Probe, Traction
+from contracts.problem import Dirichlet, ExactSolution, Material, Mesh, Probe, Problem, Traction
 
 
 def _plane_stress_constants(E: float, nu: float, plane: str) -> tuple[float, float]:
@@ -86,7 +86,8 @@ def tip_deflection(*, L: float, D: float, E: float, nu: float, P: float,
     return P * L**3 / (3 * E * I) + (4 + 5 * nu) * P * D**2 * L / (24 * E * I)
 
 
-def beam_rectangle(level: int, L: float, D: float, ny0: int, diagonal: str) -> tuple[Mesh, int, int]:
+def beam_rectangle(level: int, L: float, D: float, ny0: int,
+                   diagonal: str) -> tuple[Mesh, int, int]:
     """[0, L] × [−D/2, D/2] with ny = ny0·2^ℓ cells across the depth, round(L/D·ny) along;
     returns (mesh, nx, ny).
 

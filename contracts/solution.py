@@ -19,7 +19,6 @@ from typing import BinaryIO, Callable, Literal
 
 import numpy as np
 
-
 Status = Literal["ok", "failed", "skipped", "timeout"]
 
 
@@ -155,5 +154,5 @@ def _jsonable(value):
     return str(value)
 
 
-__all__ = ["Solution", "SolverInfo", "Status", "atomic_write", "failed", "load_solution", "peak_memory_mb",
-           "save_solution"]
+__all__ = ["Solution", "SolverInfo", "Status", "atomic_write", "failed", "load_solution",
+           "peak_memory_mb", "save_solution"]

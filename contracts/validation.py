@@ -6,11 +6,9 @@ do. A solver handed an invalid Problem would otherwise return NaNs, a singular-m
 traceback, or, worst, a plausible wrong answer (an inverted triangle silently flips the sign
 of its load; a free rigid-body mode makes iterative solvers drift).
 
-All checks are vectorised over elements, nodes and constrained dofs: validating a mesh
-with a million dofs (1.9 million tetrahedra) takes about 5 s, 1.7 s of it the tangle check
-(sorting 7.7 million facets). The module also holds the mesh-topology primitives
-the checks need (signed measures, element facets, boundary facets); ``cases.meshes`` reuses
-them.
+All checks are vectorised over elements, nodes and constrained dofs (docs/decisions.md
+gives their cost on a large mesh). The mesh-topology primitives they use (signed measures,
+element facets, boundary facets) are in ``contracts.geometry``.
 
 Check order (the first failure is reported): array shapes → finite coordinates → cell
 indices → unreferenced nodes → duplicate nodes → degenerate elements → inverted elements →
@@ -26,8 +24,14 @@ import numbers
 import numpy as np
 from scipy.spatial import cKDTree
 
-from contracts.geometry import (boundary_facets, cell_facets, facet_keys, facet_sides,
-                                longest_edges, signed_measures)
+from contracts.geometry import (
+    boundary_facets,
+    cell_facets,
+    facet_keys,
+    facet_sides,
+    longest_edges,
+    signed_measures,
+)
 from contracts.problem import Problem
 from contracts.rigid_modes import free_rigid_body_motions
 
@@ -570,7 +574,6 @@ def usable_E_range(problem: Problem) -> tuple[float, float]:
     """The Young's moduli for which the stiffness and the load-driven scales of
     ``solve_scales`` stay within [SMALLEST_SCALE, LARGEST_SCALE], loads fixed; (inf, 0)
     if none does."""
-    mesh = problem.mesh
     low, high = 0.0, np.inf
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         scales = solve_scales(problem)

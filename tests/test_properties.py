@@ -15,14 +15,15 @@ near-degenerate element, sets the tolerances); the material is random (E over 12
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import HealthCheck, assume, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 from scipy.spatial import Delaunay
 
 from cases.meshes import orient
-from contracts.problem import BodyForce, Dirichlet, Material, Mesh, PointLoad, Problem
-from femcheck.stress.quality import radius_ratio
 from contracts.geometry import boundary_facets
+from contracts.problem import BodyForce, Dirichlet, Material, Mesh, PointLoad, Problem
 from contracts.validation import validate
+from femcheck.stress.quality import radius_ratio
 
 MIN_RADIUS_RATIO = 0.1
 SETTINGS = dict(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
@@ -110,7 +111,8 @@ def test_strain_energy_is_half_the_external_work(problem):
     solution = reference.solve(problem)
     # Clapeyron for zero Dirichlet values: ½uᵀKu = ½fᵀu, since Ku = f on the free dofs and
     # u = 0 on the constrained ones; round-off × κ
-    assert abs(solution.strain_energy - 0.5 * solution.external_work) <= 1e-10 * abs(solution.strain_energy)
+    energy = solution.strain_energy
+    assert abs(energy - 0.5 * solution.external_work) <= 1e-10 * abs(energy)
 
 
 @settings(**SETTINGS)
@@ -130,9 +132,9 @@ def test_skfem_agrees_with_the_oracle(problem):
 
 def test_a_wrong_plane_mode_is_caught_by_the_agreement_property():
     """Negative: the same comparison flags an adapter solving plane stress for plane strain."""
+    import reference
     from adapters.skfem_adapter import SkfemAdapter
     from femcheck.compare import compare_fields
-    import reference
 
     points = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.4, 0.6]], float)
     cells = orient(points, Delaunay(points).simplices)
@@ -140,7 +142,8 @@ def test_a_wrong_plane_mode_is_caught_by_the_agreement_property():
     left = facets[np.all(points[facets][..., 0] == 0.0, axis=1)]
     problem = Problem(name="random", level=0, mesh=Mesh(points, cells, {"left": left}),
                       material=Material(E=1.0, nu=0.3, plane="strain"),
-                      dirichlet=(Dirichlet("left", (0, 1)),), body_forces=(BodyForce(np.array([1.0, -1.0])),))
+                      dirichlet=(Dirichlet("left", (0, 1)),),
+                      body_forces=(BodyForce(np.array([1.0, -1.0])),))
     oracle = reference.solve(problem)
     wrong = SkfemAdapter().solve(problem, {"solver": "direct", "plane": "stress"})
     # plane stress is softer by O(ν²) ≈ 10 %: far above any round-off tolerance

@@ -67,7 +67,8 @@ def test_element_matrices_equal_BtDB(dim):
     else:
         J_lambda, J_mu = tetrahedron.connection_matrices(points, cells)
     grads = eth_gradients(points, cells)
-    measure = np.abs(np.linalg.det(np.swapaxes(points[cells[:, :-1]] - points[cells[:, -1:]], 1, 2)))
+    edges = points[cells[:, :-1]] - points[cells[:, -1:]]
+    measure = np.abs(np.linalg.det(np.swapaxes(edges, 1, 2)))
     measure /= {2: 2.0, 3: 6.0}[dim]
     B = voigt_B(grads)
     I_lambda, I_mu = voigt_I(dim)
@@ -105,7 +106,10 @@ def test_tetrahedron_volume_sign_and_m_blocks():
     V = np.abs(tetrahedron.signed_volume(pts, cells))
     L = simplex.l_matrix(tetrahedron.gradients(pts, cells), V)
     M = simplex.m_matrix(L, 3)
-    outer = lambda x, y: np.einsum("ni,nj,n->nij", x, y, V)
+
+    def outer(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return np.einsum("ni,nj,n->nij", x, y, V)
+
     L_aa, L_bb, L_cc, L_ba, L_ca = outer(a, a), outer(b, b), outer(c, c), outer(b, a), outer(c, a)
     # the slides' blocks: M_aa = 2L_aa + L_bb + L_cc, M_ab = L_ba, M_ac = L_ca (1e-12 absolute)
     np.testing.assert_allclose(M[:, :4, :4], 2 * L_aa + L_bb + L_cc, atol=1e-12)

@@ -18,10 +18,8 @@ in different ways, to show which measure predicts the error (Babuška & Aziz 197
   between two rows are isosceles caps with apex angle 2·atan(r/2) → 180°;
 - "tets": the 3D manufactured problem on Kuhn and five-tet cubes, perturbed (dihedral angles).
 
-Measured (n = 8): the stretched right triangles keep their H1 error (0.19) down to a
-minimum angle of 3.6° (radius ratio 0.12), while the caps' error grows from 0.18 to 0.69
-as their maximum angle goes to 166° (radius ratio 0.03): the radius ratio flags both, the
-maximum angle separates them.
+The radius ratio flags both "stretched" and "caps"; only the maximum angle separates them
+(the numbers that showed it are in docs/decisions.md).
 """
 
 from __future__ import annotations
@@ -52,7 +50,7 @@ def simplex_angles(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     gradients = barycentric_gradients(points, cells)
     unit = gradients / np.linalg.norm(gradients, axis=2, keepdims=True)
     pairs = list(combinations(range(cells.shape[1]), 2))
-    cosines = np.stack([-np.einsum("nd,nd->n", unit[:, k], unit[:, l]) for k, l in pairs], axis=1)
+    cosines = np.stack([-np.einsum("nd,nd->n", unit[:, i], unit[:, j]) for i, j in pairs], axis=1)
     return np.degrees(np.arccos(np.clip(cosines, -1.0, 1.0)))
 
 
@@ -142,7 +140,8 @@ def cap_mesh(n: int, ratio: int) -> Mesh:
     for parity, (low, high) in enumerate(((even, odd), (odd, even))):
         strips = np.arange(parity, rows, 2)  # the strips whose lower row has this parity
         local = _zipper(low, high)
-        offset = np.where(local < low.size, 0, starts[strips + 1, None, None] - starts[strips, None, None] - low.size)
+        upper_start = starts[strips + 1, None, None] - starts[strips, None, None]
+        offset = np.where(local < low.size, 0, upper_start - low.size)
         cells.append((starts[strips, None, None] + local[None] + offset).reshape(-1, 3))
     cells = orient(points, np.vstack(cells))
     return Mesh(points, cells, {"boundary": side_groups(points, cells)["boundary"]}, "caps")
@@ -203,6 +202,7 @@ def quality_study(n: int = 8, ratios=(1, 2, 4, 8, 16), perturbations=(0.0, 0.15,
         rows.append(_row("caps", ratio, cap_mesh(n, ratio)))
     for pattern in ("kuhn", "five"):
         for fraction in perturbations:
-            mesh = build("manufactured3d", tet_level, pattern=pattern, perturb=fraction, seed=3).mesh
+            mesh = build("manufactured3d", tet_level, pattern=pattern, perturb=fraction,
+                         seed=3).mesh
             rows.append(_row(f"tets-{pattern}", fraction, mesh))
     return pd.DataFrame(rows)
