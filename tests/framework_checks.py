@@ -1,0 +1,97 @@
+"""Checks every optional-framework adapter (NGSolve, FElupe, Nutils) passes, by adapter name.
+
+They reuse the cross-check of tests/test_adapters_crosscheck.py (the same Problems, the
+oracle solved by elimination, 1e-10 or ε·κ relative for direct solves, the rtol-derived
+bound for iterative ones) and add the patch tests against their exact linear field, a
+renumbered Problem, and one run through the real isolated path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from adapters import get_adapter, run_isolated
+from test_adapters_crosscheck import (ROUND_OFF, assert_agrees, check_direct, check_iterative,
+                                      problem_keys, problem_named, reference_solution, solve_or_skip)
+
+#: P1 reproduces a linear field exactly: only round-off of a direct solve remains
+PATCH_ROUND_OFF = 1e-12
+
+KEYS = problem_keys()
+PATCH_CASES = ["patch2d@0", "patch3d@0"]
+
+
+def skip_unless_available(adapter_name: str) -> None:
+    """Skip the calling module when the framework does not import (with the import error)."""
+    ok, reason = get_adapter(adapter_name).available()
+    if not ok:
+        pytest.skip(reason, allow_module_level=True)
+
+
+def direct_equals_reference(adapter_name: str, key: str) -> None:
+    check_direct(adapter_name, key)
+
+
+def iterative_within_bound(adapter_name: str, key: str) -> None:
+    check_iterative(adapter_name, key)
+
+
+def patch_exact(adapter_name: str, key: str) -> None:
+    """The patch test: the adapter's displacement is the exact linear field at round-off."""
+    problem = problem_named(key)
+    solution = solve_or_skip(adapter_name, problem, {"solver": "direct"})
+    exact = problem.exact.displacement(problem.mesh.points)
+    error = np.abs(solution.displacement - exact).max() / np.abs(exact).max()
+    assert error <= PATCH_ROUND_OFF, f"{adapter_name} on {key}: patch test error {error:.2e}"
+
+
+def renumbered_keeps_displacements(adapter_name: str, key: str) -> None:
+    """A renumbered Problem gives each node its displacement (the node map is right)."""
+    from adapter_problems import permuted
+
+    original = reference_solution(key)
+    renumbered, new_of_old = permuted(problem_named(key), seed=3)
+    solution = solve_or_skip(adapter_name, renumbered, {"solver": "direct"})
+    scale = np.abs(original.displacement).max()
+    assert np.abs(solution.displacement[new_of_old] - original.displacement).max() <= ROUND_OFF * scale
+
+
+def isolated_equals_reference(adapter_name: str) -> None:
+    """Through the harness's own path: a child process rebuilds and solves the Problem."""
+    spec = {"factory": "tests.adapter_problems:build", "args": ["box", 0],
+            "kwargs": {"n": 3, "prescribed_shift": 0.02, "permute": 5}}
+    solution = run_isolated(adapter_name, spec, {"solver": "direct"}, timeout=300)
+    assert solution.status == "ok", solution.reason
+    from tests.adapter_problems import build
+
+    reference = get_adapter("reference").solve(build("box", 0, n=3, prescribed_shift=0.02, permute=5),
+                                                {"solver": "direct", "dirichlet": "elimination"})
+    assert_agrees(solution, reference)
+
+
+def with_nodes_swapped(problem, first: int = 1, second: int = 2):
+    """The same mesh with nodes ``first`` and ``second`` renumbered into each other: what a
+    framework that silently renumbered nodes would hold (for the node-check negative tests)."""
+    from dataclasses import replace
+
+    from femcheck.problem import Mesh
+
+    new_of_old = np.arange(problem.mesh.n_nodes)
+    new_of_old[[first, second]] = [second, first]
+    mesh = problem.mesh
+    return replace(problem, mesh=Mesh(mesh.points[new_of_old], new_of_old[mesh.cells],
+                                      {k: new_of_old[f] for k, f in mesh.boundaries.items()}, mesh.diagonal))
+
+
+def node_mismatch_rejected(adapter_name: str, monkeypatch, module, builder: str) -> None:
+    """An adapter whose framework mesh has two nodes swapped raises naming node 1.
+
+    ``module.builder(problem, ...)`` is the adapter's function that hands the Problem's
+    mesh to the framework; it is patched to hand over the renumbered mesh instead.
+    """
+    original = getattr(module, builder)
+    monkeypatch.setattr(module, builder, lambda problem, *args, **kwargs: original(
+        with_nodes_swapped(problem), *args, **kwargs))
+    with pytest.raises(ValueError, match=r"node order mismatch: framework node 1 is at"):
+        get_adapter(adapter_name).solve(problem_named("plate-stress"), {"solver": "direct"})
