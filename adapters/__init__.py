@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib
 
 from .base import Adapter
+from .felupe_adapter import FelupeAdapter
 from .fenicsx.adapter import FenicsxAdapter
 from .ngsolve_adapter import NgsolveAdapter
 from .reference_adapter import ReferenceAdapter
@@ -21,6 +22,7 @@ ADAPTERS: dict[str, type[Adapter]] = {
     "skfem": SkfemAdapter,
     "fenicsx": FenicsxAdapter,
     "ngsolve": NgsolveAdapter,
+    "felupe": FelupeAdapter,
 }
 
 

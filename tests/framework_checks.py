@@ -95,3 +95,37 @@ def node_mismatch_rejected(adapter_name: str, monkeypatch, module, builder: str)
         with_nodes_swapped(problem), *args, **kwargs))
     with pytest.raises(ValueError, match=r"node order mismatch: framework node 1 is at"):
         get_adapter(adapter_name).solve(problem_named("plate-stress"), {"solver": "direct"})
+
+
+class FrameworkAdapterChecks:
+    """The checks above as pytest methods: a test module subclasses this as ``Test<Name>``
+    with ``adapter_name`` and the adapter's mesh builder (module, function name)."""
+
+    adapter_name: str = ""
+    mesh_module: str = ""
+    mesh_builder: str = ""
+
+    @pytest.mark.parametrize("key", KEYS)
+    def test_direct_solve_equals_reference(self, key):
+        direct_equals_reference(self.adapter_name, key)
+
+    @pytest.mark.parametrize("key", KEYS)
+    def test_iterative_solve_within_rtol_bound(self, key):
+        iterative_within_bound(self.adapter_name, key)
+
+    @pytest.mark.parametrize("key", PATCH_CASES)
+    def test_patch_test_is_exact(self, key):
+        patch_exact(self.adapter_name, key)
+
+    @pytest.mark.parametrize("key", ["plate-prescribed", "box-prescribed"])
+    def test_renumbered_nodes_keep_their_displacements(self, key):
+        renumbered_keeps_displacements(self.adapter_name, key)
+
+    def test_swapped_mesh_nodes_are_an_error_naming_the_node(self, monkeypatch):
+        import importlib
+
+        node_mismatch_rejected(self.adapter_name, monkeypatch, importlib.import_module(self.mesh_module),
+                               self.mesh_builder)
+
+    def test_isolated_run_equals_reference(self):
+        isolated_equals_reference(self.adapter_name)
