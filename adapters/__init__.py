@@ -14,6 +14,7 @@ from .base import Adapter
 from .felupe_adapter import FelupeAdapter
 from .fenicsx.adapter import FenicsxAdapter
 from .ngsolve_adapter import NgsolveAdapter
+from .nutils_adapter import NutilsAdapter
 from .reference_adapter import ReferenceAdapter
 from .skfem_adapter import SkfemAdapter
 
@@ -23,6 +24,7 @@ ADAPTERS: dict[str, type[Adapter]] = {
     "fenicsx": FenicsxAdapter,
     "ngsolve": NgsolveAdapter,
     "felupe": FelupeAdapter,
+    "nutils": NutilsAdapter,
 }
 
 

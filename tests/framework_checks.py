@@ -93,7 +93,7 @@ def node_mismatch_rejected(adapter_name: str, monkeypatch, module, builder: str)
     original = getattr(module, builder)
     monkeypatch.setattr(module, builder, lambda problem, *args, **kwargs: original(
         with_nodes_swapped(problem), *args, **kwargs))
-    with pytest.raises(ValueError, match=r"node order mismatch: framework node 1 is at"):
+    with pytest.raises(ValueError, match=r"node order mismatch: .*Problem node 1 "):
         get_adapter(adapter_name).solve(problem_named("plate-stress"), {"solver": "direct"})
 
 

@@ -1,0 +1,173 @@
+"""Nutils adapter: the Problem's mesh as a Nutils simplex topology, K from the strain energy.
+
+``nutils.mesh.simplex`` wants each cell's vertices sorted (Nutils orients by itself) and a
+boundary group as (element, edge) pairs, edge j being the face without the element's
+vertex j. The 'std' degree-1 basis numbers its functions by vertex: checked by evaluating
+the basis at the Problem's points (row i must be the unit vector e_i). The displacement
+argument is one flat vector, node by node (dof of node i, component c = dim·i + c). K is
+the second derivative of ∫½σ:ε h, f the derivative of the load integrals of the P1
+fields (degree 2: exact). Solved with Nutils' own matrix solvers (scipy backend), the
+constrained dofs passed as Nutils constraints: direct, or CG + Jacobi ("diag"; Nutils'
+"spilu" is not symmetric, so not a CG preconditioner).
+"""
+
+from __future__ import annotations
+
+import functools
+import operator
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from femcheck.problem import Problem, nodal_field
+from femcheck.solution import Solution, SolverInfo
+
+from .assembled import condense, dirichlet_dofs, linear_solution, relative_residual
+from .base import Adapter, distribution_version, module_available
+from .material import lame_parameters, thickness
+from .mesh_maps import locate_facets
+
+#: P1 × P1 products (load fields times test functions) are degree 2: degree 2 is exact.
+LOAD_DEGREE = 2
+#: a basis function at a vertex is 0 or 1 up to the round-off of locating the point
+BASIS_ROUND_OFF = 1e-12
+
+
+def nutils_topology(problem: Problem, groups: dict[str, str]):
+    """(topology, geometry) of the Problem's mesh, with ``groups`` as boundary groups.
+
+    The only version-specific call of this adapter (``nutils.mesh.simplex``'s arguments).
+    """
+    from nutils import mesh
+
+    nodes = np.sort(problem.mesh.cells, axis=1)
+    dim = problem.dim
+    # face j of element e: its sorted vertices without vertex j
+    faces = np.stack([np.delete(nodes, j, axis=1) for j in range(dim + 1)], axis=1)  # (e, j, dim)
+    candidates = faces.reshape(-1, dim)
+    btags = {}
+    for group, tag in groups.items():
+        found = locate_facets(candidates, problem.mesh.boundaries[group], problem.mesh.n_nodes, group)
+        btags[tag] = np.column_stack(np.divmod(found, dim + 1))
+    return mesh.simplex(nodes, nodes, np.asarray(problem.mesh.points, float), {}, btags, {})
+
+
+def check_basis_order(problem: Problem, topology, geometry, basis) -> None:
+    """Raise naming the first Problem node where basis function i is not the one that is 1."""
+    located = topology.locate(geometry, problem.mesh.points, eps=1e-10, tol=1e-12)
+    values = located.eval(basis)  # (n_nodes, n_basis)
+    n = problem.mesh.n_nodes
+    if values.shape != (n, n):
+        raise ValueError(f"nutils: {values.shape[1]} basis functions for {n} nodes")
+    wrong = np.flatnonzero(np.abs(values - np.eye(n)).max(axis=1) > BASIS_ROUND_OFF)
+    if len(wrong):
+        node = int(wrong[0])
+        raise ValueError(f"nutils: node order mismatch: at Problem node {node} "
+                         f"({problem.mesh.points[node].tolist()}) the basis function that is 1 "
+                         f"is {int(np.argmax(values[node]))}")
+
+
+class NutilsAdapter(Adapter):
+    """Nutils 9 with its direct or CG + Jacobi matrix solvers (scipy backend)."""
+
+    name = "nutils"
+    direct_solvers = ("nutils-direct",)
+    iterative_solvers = ("nutils-cg+diag",)
+    distributions = ("nutils", "numpy", "scipy")
+    capabilities = frozenset({
+        "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
+        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
+    })
+
+    def available(self) -> tuple[bool, str]:
+        return module_available("nutils", "Nutils")
+
+    def solve(self, problem: Problem, options: dict) -> Solution:
+        from nutils import function
+
+        timings = {}
+        start = time.perf_counter()
+        groups = {t.boundary: f"group{i}" for i, t in enumerate(problem.tractions)}
+        topology, geometry = nutils_topology(problem, groups)
+        basis = topology.basis("std", degree=1)
+        check_basis_order(problem, topology, geometry, basis)
+        n, dim = problem.mesh.n_nodes, problem.dim
+        dof_of_node = np.arange(n * dim).reshape(n, dim)
+        timings["mesh"] = time.perf_counter() - start
+
+        start = time.perf_counter()
+        argument = function.Argument("u", (n * dim,))
+        u = basis @ np.reshape(argument, (n, dim))
+        h = thickness(problem.material, dim)
+        nodal = lambda values: basis @ nodal_field(values, n, dim)  # a P1 field
+        K = self.stiffness(problem, u, geometry, topology, h, options.get("plane"))
+        loads = [topology.integral(h * (nodal(b.values) @ u) * function.J(geometry), degree=LOAD_DEGREE)
+                 for b in problem.body_forces]
+        loads += [topology.boundary[groups[t.boundary]].integral(
+            h * (nodal(t.values) @ u) * function.J(geometry), degree=LOAD_DEGREE) for t in problem.tractions]
+        f = np.zeros(n * dim)
+        if loads:
+            f += function.derivative(functools.reduce(operator.add, loads), "u").eval()
+        for point in problem.point_loads:
+            f[dof_of_node[point.node]] += np.asarray(point.force, dtype=float)
+        constraints = dirichlet_dofs(problem, dof_of_node, n * dim)
+        timings["assembly"] = time.perf_counter() - start
+
+        start = time.perf_counter()
+        matrix = K["nutils"]
+        constrain = np.full(n * dim, np.nan)
+        constrain[constraints.dofs] = constraints.values[constraints.dofs]
+        solver = self.choose_solver(options, problem.n_dofs, dim)
+        A, b, free = condense(K["scipy"], f, constraints)
+        if solver in self.direct_solvers:
+            solution_vector = matrix.solve(f, constrain=constrain, solver="direct")
+            info = SolverInfo(name=solver)
+        else:
+            solution_vector, info = self.cg(matrix, f, constrain, float(options.get("rtol", 1e-10)),
+                                            int(options.get("maxiter", 20000)))
+        timings["solve"] = time.perf_counter() - start
+        if solution_vector is None:  # no iterate comes back from a failed Nutils solve
+            return Solution(adapter=self.name, case=problem.name, level=problem.level, status="failed",
+                            reason=f"{info.name} did not reach rtol {info.rtol} in {info.iterations} iterations",
+                            solver=info, n_dofs=problem.n_dofs, timings=timings)
+        info.residual = relative_residual(A, b, solution_vector[free])
+
+        start = time.perf_counter()
+        versions = {d: distribution_version(d) for d in self.distributions}
+        solution = linear_solution(self.name, problem, K["scipy"], f, solution_vector, constraints,
+                                   dof_of_node, info, versions, timings)
+        timings["postprocess"] = time.perf_counter() - start
+        return solution
+
+    @staticmethod
+    def stiffness(problem: Problem, u, geometry, topology, h: float, plane: str | None) -> dict:
+        """K = ∂²/∂u² ∫½σ:ε h, as the Nutils matrix and as scipy CSR."""
+        from nutils import function
+
+        lam, mu = lame_parameters(problem.material, problem.dim, plane)
+        gradient = function.grad(u, geometry)
+        strain = 0.5 * (gradient + np.transpose(gradient))
+        stress = lam * np.trace(strain) * np.eye(problem.dim) + 2 * mu * strain
+        energy = topology.integral(0.5 * h * np.sum(stress * strain) * function.J(geometry), degree=2)
+        matrix = function.derivative(function.derivative(energy, "u"), "u").eval(legacy=True)
+        return {"nutils": matrix, "scipy": sp.csr_matrix(matrix.export("csr"))}
+
+    @staticmethod
+    def cg(matrix, f: np.ndarray, constrain: np.ndarray, rtol: float, maxiter: int):
+        """Nutils' CG with Jacobi to ‖b − Au‖ ≤ rtol‖b‖ on the constrained system."""
+        from nutils.matrix import MatrixError, ToleranceNotReached
+
+        residuals: list[float] = []
+        info = SolverInfo(name="nutils-cg+diag", rtol=rtol)
+        try:
+            x = matrix.solve(f, constrain=constrain, solver="cg", precon="diag", rtol=rtol,
+                             maxiter=maxiter, callback=residuals.append)
+        except ToleranceNotReached:
+            x, info.converged = None, False
+        except MatrixError as error:  # scipy's cg stopping at maxiter: "... error: status N"
+            if "status" not in str(error):
+                raise
+            x, info.converged = None, False
+        info.iterations = len(residuals)
+        return x, info

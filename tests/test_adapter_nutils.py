@@ -1,0 +1,46 @@
+"""The Nutils adapter against the oracle: hand-built Problems, every case, patch tests,
+node order, iterative solver, isolated path (see tests/framework_checks.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import framework_checks as checks
+
+checks.skip_unless_available("nutils")
+
+from adapters import get_adapter, nutils_adapter  # noqa: E402 (after the skip: nothing to test without Nutils)
+
+
+class TestNutils(checks.FrameworkAdapterChecks):
+    adapter_name = "nutils"
+    mesh_module, mesh_builder = "adapters.nutils_adapter", "nutils_topology"
+
+
+def test_boundary_groups_are_element_edge_pairs_without_the_opposite_vertex():
+    """Each traction facet becomes (element, j) with j the element's one vertex not on it."""
+    problem = checks.problem_named("box")
+    topology, _ = nutils_adapter.nutils_topology(problem, {"x1": "group0"})
+    # the x = 1 face of the 3×3×3 box: 9 squares of 2 triangles
+    assert len(topology.boundary["group0"]) == len(problem.mesh.boundaries["x1"]) == 18
+
+
+def test_a_facet_that_is_not_a_mesh_facet_is_an_error_naming_the_group():
+    from dataclasses import replace
+
+    from femcheck.problem import Mesh
+
+    problem = checks.problem_named("plate-stress")
+    boundaries = {**problem.mesh.boundaries, "right": np.array([[0, 6]])}
+    broken = replace(problem, mesh=Mesh(problem.mesh.points, problem.mesh.cells, boundaries))
+    with pytest.raises(ValueError, match=r"boundary group 'right': facet with nodes \[0, 6\] is not a mesh facet"):
+        nutils_adapter.nutils_topology(broken, {"right": "group0"})
+
+
+def test_an_unconverged_cg_is_a_failed_solution_without_numbers():
+    """Negative test: 3 CG iterations cannot reach 1e-10: status failed, the reason says so."""
+    solution = get_adapter("nutils").solve(checks.problem_named("plate-strain"),
+                                           {"solver": "iterative", "rtol": 1e-10, "maxiter": 3})
+    assert solution.status == "failed" and "did not reach rtol 1e-10" in solution.reason
+    assert solution.displacement is None and solution.solver.iterations == 3
