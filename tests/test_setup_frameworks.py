@@ -1,0 +1,134 @@
+"""scripts/setup's optional frameworks: each optional, idempotent, limited by FEMCHECK_FRAMEWORKS,
+apt installs refused when they would touch dolfinx's dependencies.
+
+The script is sourced in bash (which defines its functions without running it) with its
+python, frameworks file, constraints and stamp folder pointed into a temporary folder;
+the fake python logs every pip call and fails for packages named "broken*", a fake apt-get
+replays a recorded simulation. Nothing is installed for real.
+"""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from adapters import ADAPTERS
+
+ROOT = Path(__file__).resolve().parents[1]
+FAKE_PYTHON = """#!/bin/bash
+echo "$*" >> "$(dirname "$0")/calls.log"
+case "$*" in *broken*) echo "ERROR: No matching distribution found for broken" >&2; exit 1 ;; esac
+"""
+# recorded from `apt-get install -s --no-install-recommends python3-sfepy` on this machine
+SFEPY_SIMULATION = """\
+Inst libbrotli1 [1.0.9-2+b6] (1.0.9-2+deb12u1 Debian-Security:12/oldstable-security [amd64])
+Inst libpcre2-8-0 [10.42-1] (10.42-1+deb12u2 Debian-Security:12/oldstable-security [amd64])
+Inst libhyphen0 (2.8.8-7 Debian:12.15/oldstable [amd64])
+Conf libhyphen0 (2.8.8-7 Debian:12.15/oldstable [amd64])
+"""
+
+
+def run_setup_functions(tmp_path: Path, lines: str, commands: str, environment: dict | None = None):
+    """Source scripts/setup, point it at ``tmp_path``, run ``commands``; (status, output, pip calls)."""
+    (tmp_path / "frameworks.txt").write_text(lines)
+    (tmp_path / "constraints.txt").write_text("numpy==1.24.2\nscipy==1.10.1\n")
+    python = tmp_path / "python"
+    python.write_text(FAKE_PYTHON)
+    python.chmod(0o755)
+    script = f"""
+source {ROOT}/scripts/setup
+frameworks_file={tmp_path}/frameworks.txt venv_python={python}
+constraints={tmp_path}/constraints.txt stamp_dir={tmp_path}
+{commands}
+"""
+    env = {"PATH": "/usr/bin:/bin", **(environment or {})}
+    child = subprocess.run(["bash", "-c", script], capture_output=True, text=True, env=env, timeout=60)
+    log = tmp_path / "calls.log"
+    calls = [line for line in (log.read_text().splitlines() if log.exists() else []) if " pip install " in f" {line}"]
+    return child.returncode, child.stdout + child.stderr, calls
+
+
+THREE = "good  pip  goodpkg\nbad  pip  brokenpkg\nlater  pip  laterpkg --no-deps\n"
+
+
+def test_a_failed_install_is_reported_and_the_others_still_install(tmp_path):
+    status, output, calls = run_setup_functions(tmp_path, THREE, "install_frameworks")
+    assert status == 0, output
+    assert "bad: pip install brokenpkg failed" in output and "not installed: bad" in output
+    assert [call.split()[-1] for call in calls] == ["goodpkg", "brokenpkg", "--no-deps"]
+    assert all(f"-c {tmp_path}/constraints.txt" in call for call in calls)  # the pins, every time
+    assert sorted(p.name for p in tmp_path.glob(".femcheck-framework-*")) == [
+        ".femcheck-framework-good", ".femcheck-framework-later"]
+
+
+def test_a_second_run_installs_only_what_is_missing(tmp_path):
+    _, _, first = run_setup_functions(tmp_path, THREE, "install_frameworks")
+    (tmp_path / "calls.log").unlink()
+    _, output, second = run_setup_functions(tmp_path, THREE, "install_frameworks")
+    assert len(first) == 3 and [c.split()[-1] for c in second] == ["brokenpkg"], output
+
+
+def test_changed_pins_reinstall(tmp_path):
+    run_setup_functions(tmp_path, "good  pip  goodpkg\n", "install_frameworks")
+    (tmp_path / "calls.log").unlink()
+    _, _, calls = run_setup_functions(tmp_path, "good  pip  goodpkg\n",
+                                      'echo "numpy==1.26.4" > "$constraints"; install_frameworks')
+    assert len(calls) == 1
+
+
+@pytest.mark.parametrize("selection,installed", [("later bogus", ["--no-deps"]), ("", [])])
+def test_femcheck_frameworks_limits_the_installs(tmp_path, selection, installed):
+    status, output, calls = run_setup_functions(tmp_path, THREE, "install_frameworks",
+                                                {"FEMCHECK_FRAMEWORKS": selection})
+    assert status == 0 and [c.split()[-1] for c in calls] == installed
+    if "bogus" in selection:
+        assert "FEMCHECK_FRAMEWORKS names 'bogus', which" in output and "(known: good bad later)" in output
+
+
+def test_an_unknown_install_method_is_named(tmp_path):
+    status, output, _ = run_setup_functions(tmp_path, "odd  conda  oddpkg\n", "install_frameworks")
+    assert status == 0 and "odd: unknown install method 'conda'" in output
+
+
+FAKE_APT = """
+apt-get() {{ if [ "$2" = -s ]; then printf '%s' "$SIMULATION"; else echo "apt-get $*" >> {log}; fi; }}
+dolfinx_dependencies() {{ printf 'libc6\\nlibpcre2-8-0\\nlibbrotli1\\n'; }}
+install_frameworks
+"""
+
+
+def test_an_apt_install_upgrading_a_dolfinx_dependency_is_refused(tmp_path):
+    status, output, _ = run_setup_functions(tmp_path, "sfepy  apt  --no-install-recommends python3-sfepy\n",
+                                            FAKE_APT.format(log=tmp_path / "apt.log"),
+                                            {"SIMULATION": SFEPY_SIMULATION})
+    assert status == 0
+    assert "refusing apt-get install --no-install-recommends python3-sfepy: it would upgrade or remove " \
+           "libbrotli1 libpcre2-8-0 which python3-dolfinx depends on" in output
+    assert not (tmp_path / "apt.log").exists() and not (tmp_path / ".femcheck-framework-sfepy").exists()
+
+
+def test_an_apt_install_touching_nothing_of_dolfinx_goes_ahead(tmp_path):
+    harmless = "".join(line + "\n" for line in SFEPY_SIMULATION.splitlines() if "hyphen" in line)
+    status, output, _ = run_setup_functions(tmp_path, "getfem  apt  python3-getfem\n",
+                                            FAKE_APT.format(log=tmp_path / "apt.log"),
+                                            {"SIMULATION": harmless})
+    assert status == 0, output
+    assert (tmp_path / "apt.log").read_text().split() == ["apt-get", "install", "-y", "-q", "python3-getfem"]
+
+
+def test_the_simulation_parser_finds_upgrades_and_removals():
+    recorded = SFEPY_SIMULATION + "Remv python3-old [1.0]\n"
+    child = subprocess.run(["bash", "-c", f"source {ROOT}/scripts/setup; apt_upgrades_and_removals"],
+                           input=recorded, capture_output=True, text=True, timeout=60)
+    assert child.stdout.split() == ["libbrotli1", "libpcre2-8-0", "python3-old"]
+
+
+def test_every_listed_framework_is_a_registered_adapter():
+    lines = [line.split() for line in (ROOT / "scripts/frameworks.txt").read_text().splitlines()
+             if line.split() and not line.startswith("#")]
+    assert {"ngsolve", "felupe", "nutils"} <= {name for name, *_ in lines}
+    for name, how, *packages in lines:
+        assert name in ADAPTERS, f"scripts/frameworks.txt: {name!r} is not a registered adapter"
+        assert how in ("pip", "apt") and packages, f"scripts/frameworks.txt: line of {name!r}"
