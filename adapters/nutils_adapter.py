@@ -2,8 +2,8 @@
 
 ``nutils.mesh.simplex`` wants each cell's vertices sorted (Nutils orients by itself) and a
 boundary group as (element, edge) pairs, edge j being the face without the element's
-vertex j. The 'std' degree-1 basis numbers its functions by vertex: checked by evaluating
-the basis at the Problem's points (row i must be the unit vector e_i). The displacement
+vertex j. The 'std' degree-1 basis numbers its functions by vertex: checked element by
+element (its functions must be its Problem nodes, its vertices their points). The displacement
 argument is one flat vector, node by node (dof of node i, component c = dim·i + c). K is
 the second derivative of ∫½σ:ε h, f the derivative of the load integrals of the P1
 fields (degree 2: exact). Solved with Nutils' own matrix solvers (scipy backend), the
@@ -30,8 +30,6 @@ from .mesh_maps import locate_facets
 
 #: P1 × P1 products (load fields times test functions) are degree 2: degree 2 is exact.
 LOAD_DEGREE = 2
-#: a basis function at a vertex is 0 or 1 up to the round-off of locating the point
-BASIS_ROUND_OFF = 1e-12
 
 
 def nutils_topology(problem: Problem, groups: dict[str, str]):
@@ -54,18 +52,26 @@ def nutils_topology(problem: Problem, groups: dict[str, str]):
 
 
 def check_basis_order(problem: Problem, topology, geometry, basis) -> None:
-    """Raise naming the first Problem node where basis function i is not the one that is 1."""
-    located = topology.locate(geometry, problem.mesh.points, eps=1e-10, tol=1e-12)
-    values = located.eval(basis)  # (n_nodes, n_basis)
-    n = problem.mesh.n_nodes
-    if values.shape != (n, n):
-        raise ValueError(f"nutils: {values.shape[1]} basis functions for {n} nodes")
-    wrong = np.flatnonzero(np.abs(values - np.eye(n)).max(axis=1) > BASIS_ROUND_OFF)
+    """Raise naming the first Problem node whose basis function or coordinates differ.
+
+    Element e's basis functions must be its sorted Problem nodes (function i belongs to
+    node i), and the geometry at its vertices their points (per element: cheap at any size).
+    """
+    nodes = np.sort(problem.mesh.cells, axis=1)
+    dofs = np.array([basis.get_dofs(element) for element in range(len(nodes))])
+    if dofs.shape != nodes.shape or len(basis) != problem.mesh.n_nodes:
+        raise ValueError(f"nutils: {len(basis)} basis functions for {problem.mesh.n_nodes} nodes")
+    wrong = np.argwhere(dofs != nodes)
     if len(wrong):
-        node = int(wrong[0])
-        raise ValueError(f"nutils: node order mismatch: at Problem node {node} "
-                         f"({problem.mesh.points[node].tolist()}) the basis function that is 1 "
-                         f"is {int(np.argmax(values[node]))}")
+        element, vertex = wrong[0]
+        raise ValueError(f"nutils: node order mismatch: in element {element} Problem node "
+                         f"{nodes[element, vertex]} has basis function {dofs[element, vertex]}")
+    vertices = topology.sample("bezier", 2).eval(geometry).reshape(nodes.shape + (problem.dim,))
+    wrong = np.argwhere(np.any(vertices != problem.mesh.points[nodes], axis=2))
+    if len(wrong):
+        node = nodes[tuple(wrong[0])]
+        raise ValueError(f"nutils: node order mismatch: Problem node {node} is at "
+                         f"{problem.mesh.points[node].tolist()}, Nutils puts it at {vertices[tuple(wrong[0])].tolist()}")
 
 
 class NutilsAdapter(Adapter):

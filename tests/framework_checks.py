@@ -85,7 +85,7 @@ def with_nodes_swapped(problem, first: int = 1, second: int = 2):
 
 
 def node_mismatch_rejected(adapter_name: str, monkeypatch, module, builder: str) -> None:
-    """An adapter whose framework mesh has two nodes swapped raises naming node 1.
+    """An adapter whose framework mesh has two nodes swapped raises naming one of them.
 
     ``module.builder(problem, ...)`` is the adapter's function that hands the Problem's
     mesh to the framework; it is patched to hand over the renumbered mesh instead.
@@ -93,7 +93,7 @@ def node_mismatch_rejected(adapter_name: str, monkeypatch, module, builder: str)
     original = getattr(module, builder)
     monkeypatch.setattr(module, builder, lambda problem, *args, **kwargs: original(
         with_nodes_swapped(problem), *args, **kwargs))
-    with pytest.raises(ValueError, match=r"node order mismatch: .*Problem node 1 "):
+    with pytest.raises(ValueError, match=r"node order mismatch: .*Problem node [12] "):
         get_adapter(adapter_name).solve(problem_named("plate-stress"), {"solver": "direct"})
 
 

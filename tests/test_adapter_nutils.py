@@ -44,3 +44,19 @@ def test_an_unconverged_cg_is_a_failed_solution_without_numbers():
                                            {"solver": "iterative", "rtol": 1e-10, "maxiter": 3})
     assert solution.status == "failed" and "did not reach rtol 1e-10" in solution.reason
     assert solution.displacement is None and solution.solver.iterations == 3
+
+
+def test_a_moved_vertex_is_an_error_naming_the_node():
+    """Negative test of the coordinate half of the node check: Nutils' geometry with node 3
+    moved by 1e-9 is not the Problem's."""
+    from dataclasses import replace
+
+    from femcheck.problem import Mesh
+
+    problem = checks.problem_named("plate-stress")
+    points = problem.mesh.points.copy()
+    points[3, 0] += 1e-9
+    moved = replace(problem, mesh=Mesh(points, problem.mesh.cells, problem.mesh.boundaries))
+    topology, geometry = nutils_adapter.nutils_topology(moved, {})
+    with pytest.raises(ValueError, match=r"node order mismatch: Problem node 3 is at"):
+        nutils_adapter.check_basis_order(problem, topology, geometry, topology.basis("std", degree=1))
