@@ -13,13 +13,16 @@ import pytest
 
 from adapters import get_adapter, run_isolated
 from test_adapters_crosscheck import (ROUND_OFF, assert_agrees, check_direct, check_iterative,
-                                      problem_keys, problem_named, reference_solution, solve_or_skip)
+                                      problem_keys, problem_named, reference_solution, solve_or_skip,
+                                      test_cross_check_catches_plane_mode_confusion as plane_mode_caught)
 
 #: P1 reproduces a linear field exactly: only round-off of a direct solve remains
 PATCH_ROUND_OFF = 1e-12
 
 KEYS = problem_keys()
 PATCH_CASES = ["patch2d@0", "patch3d@0"]
+#: an adapter may restart its CG a few times (NGSolve's does, see its CG_RESTARTS)
+CG_ATTEMPTS = 5
 
 
 def skip_unless_available(adapter_name: str) -> None:
@@ -129,3 +132,15 @@ class FrameworkAdapterChecks:
 
     def test_isolated_run_equals_reference(self):
         isolated_equals_reference(self.adapter_name)
+
+    @pytest.mark.parametrize("key,wrong", [("plate-stress", "strain"), ("plate-strain", "stress")])
+    def test_cross_check_catches_plane_mode_confusion(self, key, wrong):
+        """Negative test: the adapter forced into the wrong 2D mode is caught (> 1e-3 off)."""
+        plane_mode_caught(self.adapter_name, key, wrong)
+
+    def test_an_unconverged_iterative_solve_is_a_failed_solution(self):
+        """Negative test: 3 iterations cannot reach 1e-10: status failed, the reason says so."""
+        solution = get_adapter(self.adapter_name).solve(
+            problem_named("plate-strain"), {"solver": "iterative", "rtol": 1e-10, "maxiter": 3})
+        assert solution.status == "failed" and "did not reach rtol 1e-10" in solution.reason
+        assert not solution.solver.converged and solution.solver.iterations <= 3 * CG_ATTEMPTS
