@@ -22,13 +22,14 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def test_registry_names_and_unknown_name_lists_valid_ones():
-    assert set(ADAPTERS) == {"reference", "skfem", "fenicsx"}
-    with pytest.raises(KeyError, match="valid: reference, skfem, fenicsx"):
+    # a superset: the optional frameworks' adapters are registered after these
+    assert {"reference", "skfem", "fenicsx", "ngsolve", "felupe", "nutils"} <= set(ADAPTERS)
+    with pytest.raises(KeyError, match="valid: reference, skfem, fenicsx, "):
         get_adapter("abaqus")
 
 
 def test_importing_adapters_imports_no_framework():
-    code = "import sys, adapters; print(sorted(m for m in ('dolfinx', 'skfem', 'petsc4py', 'reference') if m in sys.modules))"
+    code = "import sys, adapters; print(sorted(m for m in ('dolfinx', 'skfem', 'petsc4py', 'reference', 'ngsolve', 'netgen', 'felupe', 'nutils') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
 
