@@ -126,7 +126,7 @@ class NgsolveAdapter(Adapter):
     def solve(self, problem: Problem, options: dict) -> Solution:
         import ngsolve
 
-        ngsolve.SetNumThreads(1)
+        ngsolve.SetNumThreads(1)  # serial, like the other adapters: timings compare side by side
         timings = {}
         start = time.perf_counter()
         regions = region_names(problem)
