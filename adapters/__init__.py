@@ -11,7 +11,10 @@ from __future__ import annotations
 import importlib
 
 from .base import Adapter
+from .felupe_adapter import FelupeAdapter
 from .fenicsx.adapter import FenicsxAdapter
+from .ngsolve_adapter import NgsolveAdapter
+from .nutils_adapter import NutilsAdapter
 from .reference_adapter import ReferenceAdapter
 from .skfem_adapter import SkfemAdapter
 
@@ -19,6 +22,9 @@ ADAPTERS: dict[str, type[Adapter]] = {
     "reference": ReferenceAdapter,
     "skfem": SkfemAdapter,
     "fenicsx": FenicsxAdapter,
+    "ngsolve": NgsolveAdapter,
+    "felupe": FelupeAdapter,
+    "nutils": NutilsAdapter,
 }
 
 
