@@ -19,12 +19,12 @@ from typing import Callable
 
 import numpy as np
 
-from femcheck.admission import admit
-from femcheck.cache import ResultCache, norms_key, solve_key
 from contracts.problem import Problem, build_problem
 from contracts.solution import Solution, failed
-
-ORACLE = "reference"
+from femcheck.admission import admit
+from femcheck.cache import ResultCache, norms_key, solve_key
+from femcheck.check_records import counts_as_failure
+from femcheck.oracle import ORACLE
 
 
 @dataclass
@@ -60,15 +60,13 @@ class RunResult:
     runs: list[CaseLevel]
     rows: list[dict]
     convergence: list[dict]
-    checks: list  # contracts.checks.CheckResult
+    checks: list[dict]  # records of femcheck.check_records
     environment: dict
     duration: float
 
     @property
     def failures(self) -> list[dict]:
         """The checks that fail the run (a missing baseline is reported, not a failure)."""
-        from femcheck.verdict import counts_as_failure
-
         return [check for check in self.checks if counts_as_failure(check)]
 
 

@@ -7,7 +7,7 @@ Checks come from four places, each labelled with its source:
   convergence orders, equilibrium);
 - baseline: energies and probes against baselines/<case>.json (non-regression);
 - run: an adapter that failed or timed out is itself a failed check (a skip is not).
-Each check becomes one flat record (dict) for the reports and the JUnit file.
+Each check becomes one flat record (femcheck.check_records) for the reports and JUnit.
 """
 
 from __future__ import annotations
@@ -17,9 +17,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from contracts.checks import Check, CheckResult, Tolerance, compare_to_baseline, evaluate, tolerance
+from contracts.checks import Check, Tolerance, compare_to_baseline, evaluate, tolerance
+from femcheck.check_records import check_record, counts_as_failure, failed_record
 from femcheck.convergence import observed_order
-from femcheck.runner import ORACLE
+from femcheck.oracle import ORACLE
 
 
 def oracle_tolerance(row: dict, problem=None) -> tuple[float, str]:
@@ -41,10 +42,6 @@ def oracle_tolerance(row: dict, problem=None) -> tuple[float, str]:
     return tol.atol, tol.reason
 
 
-def _record(result: CheckResult, name: str, case: str, level, adapter: str) -> dict:
-    return {"name": name, "case": case, "level": level, "adapter": adapter} | result.as_dict()
-
-
 def _oracle_checks(rows: list[dict], problems: dict) -> list[dict]:
     records = []
     for row in rows:
@@ -54,7 +51,7 @@ def _oracle_checks(rows: list[dict], problems: dict) -> list[dict]:
         prefix = f"{row['case']}/L{row['level']}/{row['adapter']}"
         for quantity in ("max_diff_vs_oracle", "energy_diff_vs_oracle"):
             check = Check(quantity, 0.0, atol, 0.0, "oracle", reason)
-            records.append(_record(evaluate(check, row.get(quantity)), f"{prefix}/{quantity}",
+            records.append(check_record(evaluate(check, row.get(quantity)), f"{prefix}/{quantity}",
                                    row["case"], row["level"], row["adapter"]))
     return records
 
@@ -65,11 +62,8 @@ def _status_checks(rows: list[dict]) -> list[dict]:
         if row["status"] in ("failed", "timeout"):
             name = f"{row['case']}/L{row['level']}/{row['adapter']}/run"
             message = f"FAILED run of {row['adapter']}: {row['status']}: {row['reason']}"
-            records.append({"name": name, "case": row["case"], "level": row["level"], "adapter": row["adapter"],
-                            "quantity": "run", "source": "run", "expected": None, "obtained": None,
-                            "difference": None, "tolerance": None, "atol": None, "rtol": None,
-                            "passed": False, "status": "failed", "reason": "the adapter must finish",
-                            "message": message})
+            records.append(failed_record(name, row["case"], row["level"], row["adapter"], "run",
+                                         "the adapter must finish", message))
     return records
 
 
@@ -90,7 +84,7 @@ def _declared_checks(frame: pd.DataFrame) -> list[dict]:
                 if obtained is None:
                     continue
                 name = f"{case}/{adapter}/{declared.quantity}"
-                records.append(_record(evaluate(check, obtained), name, case, "all", adapter))
+                records.append(check_record(evaluate(check, obtained), name, case, "all", adapter))
                 continue
             if declared.quantity not in group:
                 continue
@@ -99,7 +93,7 @@ def _declared_checks(frame: pd.DataFrame) -> list[dict]:
                 if obtained is None or pd.isna(obtained):
                     continue
                 name = f"{case}/L{row['level']}/{adapter}/{declared.quantity}"
-                records.append(_record(evaluate(check, float(obtained)), name, case, int(row["level"]), adapter))
+                records.append(check_record(evaluate(check, float(obtained)), name, case, int(row["level"]), adapter))
     return records
 
 
@@ -153,17 +147,14 @@ def _baseline_checks(frame: pd.DataFrame, root: Path, update: bool,
                 records.append(_unreadable_baseline(case, int(row["level"]), key, error))
                 continue
             for result in results:
-                records.append(_record(result, result.check.quantity, case, int(row["level"]), key))
+                records.append(check_record(result, result.check.quantity, case, int(row["level"]), key))
     return records
 
 
 def _unreadable_baseline(case: str, level: int, adapter: str, error: Exception) -> dict:
     name = f"{case}/L{level}/{adapter}/baseline"
-    return {"name": name, "case": case, "level": level, "adapter": adapter,
-            "quantity": "baseline", "source": "baseline", "expected": None, "obtained": None,
-            "difference": None, "tolerance": None, "atol": None, "rtol": None,
-            "passed": False, "status": "failed", "reason": "a baseline must be readable",
-            "message": f"FAILED baseline: {type(error).__name__}: {error}"}
+    return failed_record(name, case, level, adapter, "baseline", "a baseline must be readable",
+                         f"FAILED baseline: {type(error).__name__}: {error}")
 
 
 def evaluate_checks(runs, rows: list[dict], convergence: list[dict], baseline_dir: Path,
@@ -182,7 +173,5 @@ def evaluate_checks(runs, rows: list[dict], convergence: list[dict], baseline_di
     ]
 
 
-def counts_as_failure(record: dict) -> bool:
-    """A missing baseline is reported but does not fail the run; everything else not
-    passed does (an updated baseline passes by definition)."""
-    return not record["passed"] and record["status"] != "missing"
+
+__all__ = ["counts_as_failure", "evaluate_checks", "oracle_tolerance"]
