@@ -22,6 +22,7 @@ from contracts.problem import build_problem
 from contracts.solution import Solution, failed, save_solution
 
 from . import get_adapter
+from .skips import skip_reason
 
 
 def run_job(job: dict):
@@ -30,13 +31,10 @@ def run_job(job: dict):
     case, level = str(args[0]) if args else "?", int(args[1]) if len(args) > 1 else -1
     try:
         adapter = get_adapter(job["adapter"])
-        ok, reason = adapter.available()
-        if not ok:
-            return failed(job["adapter"], case, level, reason, status="skipped")
         problem = build_problem(job["spec"])
-        ok, reason = adapter.can_solve(problem)
-        if not ok:
-            return failed(adapter.name, problem.name, problem.level, reason, status="skipped")
+        skip = skip_reason(adapter, problem)
+        if skip is not None:
+            return failed(job["adapter"], problem.name, problem.level, skip, status="skipped")
         solution = adapter.solve(problem, job.get("options", {}))
         if not isinstance(solution, Solution):  # it could not even be written: say what it was
             return failed(job["adapter"], case, level, f"{job['adapter']}: solve() returned a "

@@ -144,16 +144,14 @@ def solve_all(
 
 def _solve_one(name, problem, spec, selection, cache, get_adapter, run_isolated) -> Solution:
     from adapters.isolation import AdapterCallFailed
+    from adapters.skips import skip_reason
 
     case, level = problem.name, problem.level
     try:
         adapter = get_adapter(name)
-        available, why = adapter.available()
-        if not available:
-            return failed(name, case, level, why, status="skipped")
-        capable, why = adapter.can_solve(problem)
-        if not capable:
-            return failed(name, case, level, why, status="skipped")
+        skip = skip_reason(adapter, problem)
+        if skip is not None:
+            return failed(name, case, level, skip, status="skipped")
         n_ranks = selection.n_ranks if "mpi" in adapter.capabilities else 1
         options = selection.options.get(name, {})
         key = solve_key(name, problem, options, n_ranks, adapter.framework_versions())

@@ -73,12 +73,11 @@ def _skip_reason(get_adapter, name: str, solver: str, problem) -> str:
         adapter = get_adapter(name)
     except Exception as error:
         return f"adapter {name!r} not loadable: {type(error).__name__}: {error}"
-    available, why = adapter.available()
-    if not available:
-        return why
-    capable, why = adapter.can_solve(problem)
-    if not capable:
-        return why
+    from adapters.skips import skip_reason
+
+    skip = skip_reason(adapter, problem)
+    if skip is not None:
+        return skip
     if solver not in ("direct", "iterative") and solver not in adapter.direct_solvers + adapter.iterative_solvers:
         return f"{name} has no solver {solver!r}"
     return ""
