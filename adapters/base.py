@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 from contracts.problem import Problem
 from contracts.solution import Solution
+from contracts.solver_choice import prefers_direct
 
 if TYPE_CHECKING:  # imported when used: a worker that solves statics never loads them
     import numpy as np
@@ -76,9 +77,9 @@ class Adapter(ABC):
         if requested == "iterative":
             return self.iterative_solvers[0]
         if requested == "auto":
-            # Direct factorisation fill grows much faster in 3D than in 2D.
-            limit = 200_000 if dim <= 2 else 30_000
-            return self.direct_solvers[0] if n_dofs <= limit else self.iterative_solvers[0]
+            # one threshold for every framework and the oracle (contracts.solver_choice)
+            direct = prefers_direct(n_dofs, dim)
+            return self.direct_solvers[0] if direct else self.iterative_solvers[0]
         raise ValueError(
             f"{self.name}: unknown solver {requested!r}; valid: {', '.join(GENERIC_SOLVERS + known)}"
         )

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from femcheck.faults import Interrupted, UnusableFolder, interrupts_raised
-from femcheck.usage import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, UsageError
+from femcheck.usage import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, UsageError, parse_levels, split_list
 
 DESCRIPTION = """\
 femcheck cross-checks finite element frameworks (scikit-fem, FEniCSx) against a
@@ -39,10 +39,6 @@ EXTRA_COMMANDS = {
 }
 
 
-def _split(text: str | None) -> list[str] | None:
-    return None if text is None else [item.strip() for item in text.split(",") if item.strip()]
-
-
 def _parse_params(items: list[str]) -> dict:
     params = {}
     for item in items:
@@ -57,24 +53,6 @@ def _parse_params(items: list[str]) -> dict:
             except ValueError:
                 params[key] = value
     return params
-
-
-def parse_levels(text: str | None, option: str = "--levels") -> list[int] | None:
-    """Comma-separated non-negative integers (None: each case's own levels)."""
-    if text is None:
-        return None
-    items = _split(text)
-    if not items:
-        raise UsageError(f"{option} {text!r} names no level; give comma-separated integers ≥ 0, "
-                         "e.g. 0,1,2")
-    try:
-        levels = [int(item) for item in items]
-    except ValueError:
-        raise UsageError(f"{option} expects comma-separated integers, got {text!r}") from None
-    negative = [level for level in levels if level < 0]
-    if negative:
-        raise UsageError(f"{option} must be non-negative integers, got {negative[0]} in {text!r}")
-    return levels
 
 
 def check_problems_build(case_names: list[str], levels: list[int] | None, params: dict,
@@ -183,11 +161,13 @@ def command_run(args: argparse.Namespace) -> int:
 
     from femcheck.harness import run_suite
 
-    case_names = _split(args.cases)
+    try:
+        case_names = split_list(args.cases, "--cases")
+    except UsageError as error:
+        raise UsageError(f"{error}; valid: {', '.join(cases.CASES)}") from None
     if case_names is None:
-        case_names = [] if args.case_file else [name for name, info in cases.CASES.items() if info.levels]
-    elif not case_names:
-        raise UsageError(f"--cases {args.cases!r} names no case; valid: {', '.join(cases.CASES)}")
+        case_names = [] if args.case_file else [name for name, info in cases.CASES.items()
+                                                if info.levels]
     unknown = [c for c in case_names if c not in cases.CASES]
     if unknown:
         raise UsageError(f"unknown case(s) {', '.join(unknown)}; valid: {', '.join(cases.CASES)}")
@@ -201,7 +181,7 @@ def command_run(args: argparse.Namespace) -> int:
             raise UsageError(f"--case-file {path}: no such file")
     if len({Path(path).resolve() for path in args.case_file}) < len(args.case_file):
         raise UsageError(f"--case-file: a file is given twice in {args.case_file}")
-    adapter_names = _split(args.adapters) or list(ADAPTERS)
+    adapter_names = split_list(args.adapters, "--adapters") or list(ADAPTERS)
     unknown = [a for a in adapter_names if a not in ADAPTERS and ":" not in a]
     if unknown:
         raise UsageError(f"unknown adapter(s) {', '.join(unknown)}; valid: {', '.join(ADAPTERS)} "

@@ -20,10 +20,8 @@ from reference.assembly import stiffness_matrix
 from reference.linear_solvers import cg_amg_solve, direct_solve
 from reference.loads import external_force
 from contracts.rigid_modes import rigid_body_modes
+from contracts.solver_choice import prefers_direct
 
-# "auto" uses SuperLU below these many dofs, CG+AMG above: SuperLU's fill grows much
-# faster in 3D (measured: 70k dofs of the 3D cantilever took 123 s direct, 2 s with AMG).
-DIRECT_LIMIT = {1: 1_000_000, 2: 100_000, 3: 20_000}
 SOLVERS = ("auto", "superlu", "cg+pyamg-sa")
 DIRICHLET_METHODS = ("lagrange", "elimination")
 
@@ -35,7 +33,9 @@ def _choose_solver(solver: str, dirichlet: str, n_dofs: int, dim: int) -> str:
         raise ValueError(f"dirichlet must be one of {DIRICHLET_METHODS}, got {dirichlet!r}")
     if solver == "auto":
         # the saddle-point system is indefinite: CG cannot solve it
-        return "superlu" if dirichlet == "lagrange" or n_dofs < DIRECT_LIMIT[dim] else "cg+pyamg-sa"
+        # (SuperLU up to contracts.solver_choice's limit, CG + AMG above it)
+        direct = dirichlet == "lagrange" or prefers_direct(n_dofs, dim)
+        return "superlu" if direct else "cg+pyamg-sa"
     if solver == "cg+pyamg-sa" and dirichlet == "lagrange":
         raise ValueError("cg+pyamg-sa needs an SPD matrix: use dirichlet='elimination'")
     return solver
@@ -48,7 +48,8 @@ def solve(problem: Problem, dirichlet: str = "lagrange", solver: str = "auto",
     dirichlet: "lagrange" (saddle point, reactions = multipliers) or "elimination"
         (reactions = K u − f_ext at the constrained dofs).
     solver: "superlu", "cg+pyamg-sa" (elimination only; ``rtol`` is its relative
-        tolerance) or "auto" (SuperLU with Lagrange or below DIRECT_LIMIT[dim] dofs, else CG+AMG).
+        tolerance) or "auto" (SuperLU with Lagrange or up to
+        contracts.solver_choice.DIRECT_SOLVE_LIMIT[dim] dofs, else CG+AMG).
     Returns a Solution with displacement and reactions as (n_nodes, dim) arrays.
     Raises FloatingPointError if the solve is singular or gives non-finite values.
     """

@@ -104,3 +104,19 @@ def test_fenicsx_jit_cache_is_inside_the_repository():
     get_adapter("fenicsx").solve(plate(), {"solver": "direct"})
     assert compat.JIT_CACHE_DIR == REPO / ".cache" / "fenicsx"
     assert any(compat.JIT_CACHE_DIR.glob("libffcx_forms_*.so"))
+
+
+@pytest.mark.parametrize("dim, n_dofs", [(2, 150_000), (2, 200_000), (2, 200_001),
+                                         (3, 25_000), (3, 30_000), (3, 30_001)])
+def test_auto_picks_the_same_kind_of_solver_in_every_adapter_and_the_oracle(dim, n_dofs):
+    # one threshold (contracts.solver_choice): the oracle used to go iterative from 100k
+    # (2D) / 20k (3D) dofs while the adapters stayed direct up to 200k / 30k
+    from reference.solve import _choose_solver
+
+    direct = n_dofs <= {2: 200_000, 3: 30_000}[dim]
+    oracle = _choose_solver("auto", "elimination", n_dofs, dim)
+    assert oracle == ("superlu" if direct else "cg+pyamg-sa")
+    for name in sorted(ADAPTERS):
+        adapter = get_adapter(name)
+        kinds = adapter.direct_solvers if direct else adapter.iterative_solvers
+        assert adapter.choose_solver({"solver": "auto"}, n_dofs, dim) == kinds[0]

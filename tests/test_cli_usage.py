@@ -28,6 +28,8 @@ def _copy_plate(folder: Path, young: float | None = None) -> Path:
     (["run", "--levels", "0,-2"], "-2"),
     (["run", "--cases", "mesh_file"], "--case-file"),
     (["run", "--cases", ","], "--cases"),
+    # it used to run every adapter ("," read as the default), unlike bench
+    (["run", "--cases", "square", "--adapters", ","], "--adapters"),
     (["run", "--timeout", "nan"], "--timeout"),
     (["run", "--timeout", "inf"], "--timeout"),
     (["run", "--timeout", "-1"], "--timeout"),
