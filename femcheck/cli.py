@@ -220,7 +220,7 @@ def command_run(args: argparse.Namespace) -> int:
         cache_dir=args.cache_dir,
         fit_levels=args.fit_levels,
     )
-    from femcheck.report import verdict_line
+    from femcheck.run_report import verdict_line
 
     failed = result.failures
     print(f"\nfemcheck: {verdict_line(result)}\nreport: {index.parent / 'index.html'}")

@@ -189,7 +189,7 @@ def run_suite(
     diagnose_differences(runs, rows, checks)
     env = environment.machine() | {f"version {k}": v for k, v in environment.library_versions().items()}
     result = RunResult(selection, runs, rows, convergence, checks, env, time.perf_counter() - started)
-    from femcheck.report import write_report
+    from femcheck.run_report import write_report
 
     index = write_report(result, Path(report_dir), cache)
     return result, index
@@ -199,9 +199,9 @@ def check_report_folder(folder: Path) -> None:
     """Raise UnusableFolder unless the report of ``folder`` can be written.
 
     The staging folder is made, test-written and removed again: the report itself is
-    staged afresh at the end (report.write_report), and an interrupted run leaves nothing.
+    staged afresh at the end (run_report.write_report), and an interrupted run leaves nothing.
     """
-    from femcheck.report import stage_report_folder
+    from femcheck.run_report import stage_report_folder
 
     try:
         shutil.rmtree(stage_report_folder(folder))

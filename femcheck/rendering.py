@@ -1,11 +1,11 @@
 """One report page, two renderings: a list of sections as Markdown and as self-contained HTML.
 
 A command builds its page from ``Section``s, each a heading and blocks: a paragraph (str),
-an ``Emphasis``, a ``Verdict``, a ``Command`` line, ``Findings``, a table (DataFrame) or
-plots (a list of PNG paths, embedded in the HTML as base64). ``render_markdown`` and
-``render_html`` write the same content, so index.md and index.html never disagree; the HTML
-has one stylesheet (``CSS``) for every command. ``markdown_table`` formats numbers for
-reading; ``jsonable`` makes numpy values and non-finite floats JSON-safe.
+an ``Emphasis``, a ``Verdict``, a ``Command`` line, ``Findings``, ``Bullets``, a table
+(DataFrame) or plots (a list of PNG paths, embedded in the HTML as base64).
+``render_markdown`` and ``render_html`` write the same content, so index.md and index.html
+never disagree; the HTML has one stylesheet (``CSS``) for every command. ``markdown_table``
+formats numbers for reading; ``jsonable`` makes numpy values and non-finite floats JSON-safe.
 """
 
 from __future__ import annotations
@@ -56,7 +56,14 @@ class Findings:
     items: list[tuple[str, str]]
 
 
-Block = Union[str, Emphasis, Verdict, Command, Findings, pd.DataFrame, list]
+@dataclass(frozen=True)
+class Bullets:
+    """Plain items as a bulleted list (a run's failed checks, its environment)."""
+
+    items: list[str]
+
+
+Block = Union[str, Emphasis, Verdict, Command, Findings, Bullets, pd.DataFrame, list]
 
 
 @dataclass
@@ -97,6 +104,8 @@ def _markdown_block(block: Block) -> list[str]:
         return [f"![{path.stem}]({path.name})" for path in block] + [""]
     if isinstance(block, Findings):
         return [f"- **{status.upper()}** {text}" for status, text in block.items] + [""]
+    if isinstance(block, Bullets):
+        return [f"- {item}" for item in block.items] + [""]
     if isinstance(block, Verdict):
         return [f"**{block.text}**", ""]
     if isinstance(block, Emphasis):
@@ -147,6 +156,8 @@ def _html_block(block: Block, digits: int) -> list[str]:
     if isinstance(block, Findings):
         return (["<ul>"] + [f"<li class='{status}'><b>{status.upper()}</b> {html.escape(text)}</li>"
                             for status, text in block.items] + ["</ul>"])
+    if isinstance(block, Bullets):
+        return ["<ul>"] + [f"<li>{html.escape(item)}</li>" for item in block.items] + ["</ul>"]
     if isinstance(block, Verdict):
         colour = FAIL_COLOUR if block.failed else PASS_COLOUR
         return [f"<p style='font-size:1.3em;color:{colour}'><b>{html.escape(block.text)}</b></p>"]
@@ -197,6 +208,6 @@ def jsonable(value):
     return value
 
 
-__all__ = ["CSS", "Command", "Emphasis", "Findings", "Section", "Verdict", "embedded_png",
-           "html_head", "html_table", "jsonable", "markdown_table", "render_html",
+__all__ = ["CSS", "Bullets", "Command", "Emphasis", "Findings", "Section", "Verdict",
+           "embedded_png", "html_head", "html_table", "jsonable", "markdown_table", "render_html",
            "render_markdown", "write_page"]

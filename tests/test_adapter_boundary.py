@@ -184,7 +184,7 @@ def test_the_report_survives_non_finite_and_huge_numbers_anywhere(tmp_path, valu
     # error norm, a diverged order fit) can still be inf or NaN: the report must be written.
     import json
 
-    from femcheck.report import write_report
+    from femcheck.run_report import write_report
 
     result, _ = run_suite(case_names=["manufactured2d"], adapter_names=["reference", "skfem"], levels=[0, 1, 2],
                           report_dir=tmp_path / "first", cache_dir=tmp_path / "cache",

@@ -90,7 +90,7 @@ def test_a_baseline_folder_that_is_a_file_is_a_usage_error(tmp_path, a_file, whe
 
 
 def test_a_report_that_fails_half_way_leaves_no_half_written_folder(tmp_path, monkeypatch):
-    import femcheck.report
+    import femcheck.run_report
 
     report = tmp_path / "report"
     assert main(_argv(tmp_path)) == EXIT_PASS
@@ -99,7 +99,7 @@ def test_a_report_that_fails_half_way_leaves_no_half_written_folder(tmp_path, mo
     def broken_junit(result, path):
         raise OSError(28, "No space left on device", str(path))
 
-    monkeypatch.setattr(femcheck.report, "write_junit", broken_junit)
+    monkeypatch.setattr(femcheck.run_report, "write_junit", broken_junit)
     with pytest.raises(OSError, match="No space left"):
         main(_argv(tmp_path, report=tmp_path / "second"))
     assert not (tmp_path / "second").exists()  # not a folder without index or junit

@@ -1,0 +1,66 @@
+"""The report of a run: what ``femcheck run`` writes into its folder under reports/.
+
+- index.md and a self-contained index.html (``page``: the verdict first, tables, plots);
+- results.csv / results.json (one row per case × level × adapter), convergence.csv,
+  checks.json, environment.json;
+- nodal/ (``nodal``): NPZ per adapter and one VTU per case and level, for ParaView;
+- plots (``figures``): error against h, differences to the oracle, time per phase;
+- junit.xml (``junit``): one test case per check, for CI systems.
+Everything is written into a staging folder renamed into place when complete (``staging``).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pandas as pd
+
+from femcheck.cache import ResultCache
+from femcheck.rendering import jsonable
+from femcheck.runner import RunResult
+
+from .figures import write_plots
+from .junit import write_junit
+from .nodal import write_nodal_results
+from .page import verdict_line, write_page
+from .staging import publish_report_folder, stage_report_folder
+
+
+def write_report(result: RunResult, folder: Path, cache: ResultCache | None = None) -> Path:
+    """Write every report file into ``folder``; returns the path of index.md.
+
+    Everything is written into a staging folder (``stage_report_folder``) that is renamed
+    to ``folder`` once complete; a failure removes the staging folder and leaves any
+    earlier report untouched. Plots already drawn from the same data are copied from
+    ``cache`` (none kept without one).
+    """
+    folder = Path(folder)
+    staging = stage_report_folder(folder)
+    try:
+        write_report_files(result, staging, cache)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    publish_report_folder(staging, folder)
+    return folder / "index.md"
+
+
+def write_report_files(result: RunResult, folder: Path, cache: ResultCache | None) -> None:
+    """Every report file into the existing ``folder``, in place (no staging)."""
+    rows = pd.DataFrame(result.rows)
+    convergence = pd.DataFrame(result.convergence)
+    rows.to_csv(folder / "results.csv", index=False)
+    (folder / "results.json").write_text(json.dumps(jsonable(result.rows), indent=1))
+    convergence.to_csv(folder / "convergence.csv", index=False)
+    (folder / "checks.json").write_text(json.dumps(jsonable(result.checks), indent=1))
+    (folder / "environment.json").write_text(json.dumps(result.environment, indent=1))
+    write_nodal_results(result, folder / "nodal")
+    plots = write_plots(rows, convergence, folder, cache)
+    write_junit(result, folder / "junit.xml")
+    write_page(result, rows, convergence, plots, folder)
+
+
+__all__ = ["publish_report_folder", "stage_report_folder", "verdict_line", "write_report",
+           "write_report_files"]

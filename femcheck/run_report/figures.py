@@ -1,0 +1,155 @@
+"""The run's plots (PNG): error against h with fitted slopes, differences to the oracle, and
+time per phase; each drawn once per data and kept in the result cache's plot folder.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from femcheck.cache import ResultCache
+from femcheck.measures import NORMS, PHASES
+from femcheck.oracle import ORACLE
+
+
+def write_plots(rows: pd.DataFrame, convergence: pd.DataFrame, folder: Path,
+                cache: ResultCache | None = None) -> dict[str, list[Path]]:
+    """PNG plots; returns {section: [paths]}."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    plots: dict[str, list[Path]] = {"convergence": [], "differences": [], "timings": []}
+    if rows.empty:
+        return plots
+    ok = rows[rows["status"] == "ok"]
+    for case, group in ok.groupby("case", sort=False):
+        # a case solved exactly (errors at round-off, e.g. a patch test) has no convergence to plot
+        relative = group.get(f"{NORMS[0]}_relative_error")
+        if relative is not None and (relative > 1e-10).sum() >= 2:
+            columns = ["adapter", "level", "h", *(f"{n}_error" for n in NORMS)]
+            plots["convergence"].append(_cached_plot(cache, folder / f"convergence_{case}.png",
+                                                     _plot_convergence, case, group[columns], convergence))
+        if "max_diff_vs_oracle" in group and group["max_diff_vs_oracle"].notna().any():
+            columns = ["adapter", "level", "max_diff_vs_oracle", "energy_diff_vs_oracle"]
+            plots["differences"].append(_cached_plot(cache, folder / f"differences_{case}.png",
+                                                     _plot_differences, case, group[columns]))
+    timing_columns = ["case", "adapter", "level", *(f"time_{p}" for p in PHASES if f"time_{p}" in ok)]
+    plots["timings"].append(_cached_plot(cache, folder / "timings.png", _plot_timings, ok[timing_columns]))
+    return plots
+
+
+def _cached_plot(cache: ResultCache | None, path: Path, draw, *data) -> Path:
+    """draw(*data, path) unless the same plot of the same data is in the cache.
+
+    Drawing is most of a cached rerun's time (matplotlib's layout); the key is the
+    plotting function's source and the data it is given, so any change redraws. The
+    plots live in the result cache's folder (``ResultCache.plot_directory``).
+    """
+    import hashlib
+    import inspect
+
+    digest = hashlib.sha256(inspect.getsource(draw).encode())
+    for item in data:
+        digest.update(item.to_csv().encode() if isinstance(item, pd.DataFrame) else repr(item).encode())
+    key = digest.hexdigest()[:32]
+    if cache is not None and cache.fetch_plot(key, path):
+        return path
+    draw(*data, path)
+    if cache is not None:
+        cache.store_plot(key, path)
+    return path
+
+
+def _plot_convergence(case: str, group: pd.DataFrame, convergence: pd.DataFrame, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    figure, axes = plt.subplots(1, len(NORMS), figsize=(4.2 * len(NORMS), 3.6), squeeze=False)
+    for axis, norm in zip(axes[0], NORMS):
+        column = f"{norm}_error"
+        for adapter, series in group.groupby("adapter", sort=False):
+            series = series[series[column] > 0].sort_values("h")
+            if len(series) < 2:
+                continue
+            fit = _fitted_order(convergence, case, adapter, norm)
+            label = f"{adapter} (slope {fit[0]:.2f}, finest {fit[1]} levels)" if fit else adapter
+            axis.loglog(series["h"], series[column], "o-", label=label, alpha=0.8)
+        expected = 2.0 if norm == "l2" else 1.0
+        h = np.sort(group["h"].dropna().unique())
+        errors = group[column][group[column] > 0]
+        if len(h) >= 2 and not errors.empty:
+            anchor = errors.min()
+            axis.loglog(h, anchor * (h / h[0]) ** expected, "k--", lw=1, label=f"slope {expected:g}")
+        axis.set_xlabel("h (largest edge)")
+        axis.set_ylabel(f"{norm} error")
+        axis.set_title(f"{case}: {norm}")
+        axis.grid(True, which="both", alpha=0.3)
+        if axis.get_legend_handles_labels()[0]:
+            axis.legend(fontsize=7)
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+    return path
+
+
+def _fitted_order(convergence: pd.DataFrame, case: str, adapter: str, norm: str) -> tuple[float, int] | None:
+    if convergence.empty:
+        return None
+    match = convergence[(convergence["case"] == case) & (convergence["adapter"] == adapter)
+                        & (convergence["quantity"] == f"{norm}_error")]
+    if match.empty or pd.isna(match["observed_order"].iloc[0]):
+        return None
+    return float(match["observed_order"].iloc[0]), int(match["fitted_levels"].iloc[0])
+
+
+def _plot_differences(case: str, group: pd.DataFrame, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(5.5, 3.6))
+    floor = np.finfo(float).eps
+    for adapter, series in group.groupby("adapter", sort=False):
+        if adapter == ORACLE:
+            continue
+        series = series.sort_values("level")
+        axis.semilogy(series["level"], np.maximum(series["max_diff_vs_oracle"], floor), "o-", label=f"{adapter}: u")
+        axis.semilogy(series["level"], np.maximum(series["energy_diff_vs_oracle"].abs(), floor), "s:",
+                      label=f"{adapter}: energy")
+    axis.set_xlabel("level")
+    axis.axhline(1e-10, color="k", ls="--", lw=1, label="1e-10: direct-solve tolerance floor")
+    axis.set_ylabel("relative difference to the oracle")
+    axis.set_title(f"{case}: frameworks against the oracle")
+    axis.grid(True, which="both", alpha=0.3)
+    axis.legend(fontsize=7)
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+    return path
+
+
+def _plot_timings(ok: pd.DataFrame, path: Path) -> Path:
+    """Time per phase of each adapter at each case's finest level (stacked bars)."""
+    import matplotlib.pyplot as plt
+
+    finest = ok.loc[ok.groupby(["case", "adapter"])["level"].idxmax()] if not ok.empty else ok
+    labels = [f"{r.case}\n{r.adapter}" for r in finest.itertuples()]
+    figure, axis = plt.subplots(figsize=(max(6, 0.55 * len(labels)), 4))
+    bottom = np.zeros(len(finest))
+    for phase in PHASES:
+        column = f"time_{phase}"
+        if column not in finest:
+            continue
+        values = finest[column].fillna(0).to_numpy(dtype=float)
+        axis.bar(range(len(finest)), values, bottom=bottom, label=phase)
+        bottom += values
+    axis.set_xticks(range(len(finest)), labels, rotation=90, fontsize=6)
+    axis.set_ylabel("seconds")
+    axis.set_title("time per phase at the finest level")
+    axis.legend(fontsize=7)
+    figure.tight_layout()
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+    return path
+
+
+__all__ = ["write_plots"]

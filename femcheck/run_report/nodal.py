@@ -1,0 +1,50 @@
+"""The nodal output of a run: each adapter's displacement as NPZ, and one VTU per case and
+level (meshio) with every adapter's field and its difference to the oracle, for ParaView.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from femcheck.oracle import ORACLE
+from femcheck.runner import RunResult
+
+
+def write_nodal_results(result: RunResult, folder: Path) -> None:
+    """NPZ per (case, level, adapter) and one VTU per (case, level) with all adapters."""
+    import meshio
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for run in result.runs:
+        if run.problem is None:
+            continue
+        mesh = run.problem.mesh
+        stem = f"{run.case}_L{run.level}"
+        point_data = {}
+        oracle = run.solutions.get(ORACLE)
+        for name, solution in run.solutions.items():
+            if not solution.ok or solution.displacement is None:
+                continue
+            np.savez_compressed(folder / f"{stem}_{name}.npz", points=mesh.points, cells=mesh.cells,
+                                displacement=solution.displacement)
+            point_data[f"u_{name}"] = _as_3d(solution.displacement)
+            if oracle is not None and oracle.ok and name != ORACLE:
+                point_data[f"u_{name}_minus_{ORACLE}"] = _as_3d(solution.displacement - oracle.displacement)
+        if not point_data or mesh.dim == 1:
+            continue
+        cell_type = {2: "triangle", 3: "tetra"}[mesh.dim]
+        meshio.Mesh(_as_3d(mesh.points), [(cell_type, mesh.cells)], point_data=point_data).write(
+            folder / f"{stem}.vtu"
+        )
+
+
+def _as_3d(array: np.ndarray) -> np.ndarray:
+    """ParaView wants 3-component points and vectors."""
+    if array.shape[1] == 3:
+        return array
+    return np.hstack([array, np.zeros((array.shape[0], 3 - array.shape[1]))])
+
+
+__all__ = ["write_nodal_results"]
