@@ -160,6 +160,7 @@ def command_run(args: argparse.Namespace) -> int:
     from adapters import ADAPTERS
 
     from femcheck.harness import run_suite
+    from femcheck.runner import Selection
 
     try:
         case_names = split_list(args.cases, "--cases")
@@ -203,23 +204,13 @@ def command_run(args: argparse.Namespace) -> int:
     check_problems_build(case_names, levels, params, args.case_file)
     check_user_adapters_import(adapter_names, args.timeout)
     report_dir = args.report_dir or Path("reports") / time.strftime("%Y%m%d-%H%M%S")
-    result, index = run_suite(
-        case_names=case_names,
-        case_files=[Path(p) for p in args.case_file],
-        adapter_names=adapter_names,
-        levels=levels,
-        params=params,
-        options=options,
-        n_ranks=args.ranks,
-        timeout=args.timeout,
-        report_dir=report_dir,
-        use_cache=not args.no_cache,
-        update_baselines=args.update_baselines,
-        quiet=args.quiet,
-        baseline_dir=args.baseline_dir,
-        cache_dir=args.cache_dir,
-        fit_levels=args.fit_levels,
-    )
+    selection = Selection(cases=case_names, adapters=adapter_names, levels=levels,
+                          n_ranks=args.ranks, timeout=args.timeout, options=options, params=params,
+                          case_files=args.case_file)
+    result, index = run_suite(selection, report_dir=report_dir, cache_dir=args.cache_dir,
+                              baseline_dir=args.baseline_dir, use_cache=not args.no_cache,
+                              update_baselines=args.update_baselines, quiet=args.quiet,
+                              fit_levels=args.fit_levels)
     from femcheck.run_report import verdict_line
 
     failed = result.failures

@@ -151,32 +151,28 @@ class Progress:
 
 
 def run_suite(
+    selection: Selection,
     *,
-    case_names: list[str],
-    adapter_names: list[str],
     report_dir: Path,
-    case_files: list[Path] = (),
-    levels: list[int] | None = None,
-    params: dict | None = None,
-    options: dict | None = None,
-    n_ranks: int = 1,
-    timeout: float = 600.0,
+    cache_dir: Path | None = None,
+    baseline_dir: Path | None = None,
     use_cache: bool = True,
     update_baselines: bool = False,
     quiet: bool = False,
-    cache_dir: Path | None = None,
-    baseline_dir: Path | None = None,
     fit_levels: int | None = None,
 ) -> tuple[RunResult, Path]:
-    """Run the selection end to end and write the report; returns (result, index.md)."""
+    """Run ``selection`` end to end and write the report; returns (result, index.md).
+
+    The selection says what to run; the keywords say how and where to write: the report
+    folder, the result cache (off with ``use_cache=False``), the baselines (when
+    ``baseline_dir`` is None: baselines/, and each case file's own folder; rewritten with
+    ``update_baselines``) and the
+    number of finest levels an observed order is fitted on (``fit_levels``, all when None).
+    """
     from contracts.checks import DEFAULT_BASELINE_DIR
     from femcheck.verdict import evaluate_checks
 
     started = time.perf_counter()
-    selection = Selection(
-        cases=list(case_names), adapters=list(adapter_names), levels=levels, n_ranks=n_ranks,
-        timeout=timeout, options=options or {}, params=params or {}, case_files=[str(p) for p in case_files],
-    )
     cache = ResultCache(cache_dir, enabled=use_cache) if cache_dir else ResultCache(enabled=use_cache)
     check_baseline_folder(Path(baseline_dir or DEFAULT_BASELINE_DIR))  # before anything is solved
     check_report_folder(Path(report_dir))

@@ -40,6 +40,12 @@ class Selection:
     params: dict = field(default_factory=dict)  # case parameters, applied to every case
     case_files: list[str] = field(default_factory=list)  # mesh-file case descriptions
 
+    def __post_init__(self) -> None:
+        # the same lists whatever sequence was given; case files as strings (they go into
+        # the specs a child process rebuilds its Problem from)
+        self.cases, self.adapters = list(self.cases), list(self.adapters)
+        self.case_files = [str(path) for path in self.case_files]
+
 
 @dataclass
 class CaseLevel:

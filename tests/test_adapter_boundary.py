@@ -16,6 +16,7 @@ import cases
 from femcheck.admission import admit
 from femcheck.cli import EXIT_FAIL, main
 from femcheck.harness import run_suite
+from femcheck.runner import Selection
 from contracts.solution import Solution, load_solution, save_solution
 
 FAULTS = "tests.fault_adapters"
@@ -45,9 +46,9 @@ def bad_run(tmp_path_factory):
     """One run of the oracle and every bad adapter on square level 0 (6 nodes, 2D)."""
     folder = tmp_path_factory.mktemp("boundary")
     adapters = ["reference", *(f"{FAULTS}:{name}" for name in BAD_ADAPTERS)]
-    result, index = run_suite(case_names=["square"], adapter_names=adapters, levels=[0],
+    result, index = run_suite(Selection(["square"], adapters, levels=[0], timeout=120),
                               report_dir=folder / "report", cache_dir=folder / "cache",
-                              baseline_dir=folder / "baselines", quiet=True, timeout=120)
+                              baseline_dir=folder / "baselines", quiet=True)
     return result, index, folder
 
 
@@ -82,15 +83,15 @@ def test_a_bad_solution_is_never_cached(bad_run):
 
 
 def test_a_cached_entry_that_fails_admission_is_solved_again(tmp_path):
-    arguments = dict(case_names=["square"], adapter_names=["reference"], levels=[0], quiet=True,
-                     report_dir=tmp_path / "report", cache_dir=tmp_path / "cache",
+    selection = Selection(["square"], ["reference"], levels=[0])
+    arguments = dict(quiet=True, report_dir=tmp_path / "report", cache_dir=tmp_path / "cache",
                      baseline_dir=tmp_path / "baselines")
-    run_suite(**arguments)
+    run_suite(selection, **arguments)
     [entry] = (tmp_path / "cache").glob("*.npz")
     tampered = load_solution(entry)
     tampered.displacement = tampered.displacement.ravel()  # what a broken adapter used to cache
     save_solution(entry, tampered)
-    result, _ = run_suite(**arguments)
+    result, _ = run_suite(selection, **arguments)
     [row] = result.rows
     assert row["status"] == "ok" and not row["cached"]  # solved again, not served
     assert load_solution(entry).displacement.shape == (6, 2)  # and the entry repaired
@@ -186,8 +187,8 @@ def test_the_report_survives_non_finite_and_huge_numbers_anywhere(tmp_path, valu
 
     from femcheck.run_report import write_report
 
-    result, _ = run_suite(case_names=["manufactured2d"], adapter_names=["reference", "skfem"], levels=[0, 1, 2],
-                          report_dir=tmp_path / "first", cache_dir=tmp_path / "cache",
+    selection = Selection(["manufactured2d"], ["reference", "skfem"], levels=[0, 1, 2])
+    result, _ = run_suite(selection, report_dir=tmp_path / "first", cache_dir=tmp_path / "cache",
                           baseline_dir=tmp_path / "baselines", quiet=True)
     for record in (*result.rows, *result.checks, *result.convergence):
         for key, number in record.items():

@@ -59,7 +59,7 @@ def _write_case(folder: Path, E: float = 200.0, n: int = 8) -> Path:
 
 
 def _run_case_file(tmp_path: Path, case_file: Path, adapters=("reference", "skfem"), **kwargs):
-    result, _ = _run(tmp_path, case_names=[], case_files=[case_file], adapter_names=list(adapters), **kwargs)
+    result, _ = _run(tmp_path, cases=[], case_files=[case_file], adapters=list(adapters), **kwargs)
     return result
 
 
@@ -192,7 +192,7 @@ def test_adapters_report_the_versions_of_their_frameworks_before_solving():
 
 
 def test_tampered_error_norms_are_recomputed_not_used(tmp_path):
-    run = dict(case_names=["manufactured2d"], levels=[0], adapter_names=["reference"])
+    run = dict(cases=["manufactured2d"], levels=[0], adapters=["reference"])
     true_l2 = _run(tmp_path, **run)[0].rows[0]["l2_error"]
     [stored] = (tmp_path / "cache").glob("*.error_norms.json")
     record = json.loads(stored.read_text())
@@ -206,7 +206,7 @@ def test_tampered_error_norms_are_recomputed_not_used(tmp_path):
 def test_a_tampered_cached_solution_is_solved_again(tmp_path):
     from contracts.solution import load_solution, save_solution
 
-    run = dict(case_names=["square"], levels=[0], adapter_names=["reference", "skfem"])
+    run = dict(cases=["square"], levels=[0], adapters=["reference", "skfem"])
     _run(tmp_path, **run)
     for path in (tmp_path / "cache").glob("*.npz"):
         entry = load_solution(path)
@@ -251,8 +251,8 @@ def test_an_unwritable_cache_dir_is_one_warning_and_results_are_kept(tmp_path, c
     blocker = tmp_path / "a-file"
     blocker.write_text("not a folder")  # a folder below a regular file cannot exist, even for root
     cache_dir = blocker / "cache"
-    result, index = _run(tmp_path, case_names=["manufactured2d"], levels=[0, 1],
-                         adapter_names=["reference", "skfem"], cache_dir=cache_dir)
+    result, index = _run(tmp_path, cases=["manufactured2d"], levels=[0, 1],
+                         adapters=["reference", "skfem"], cache_dir=cache_dir)
     assert {row["status"] for row in result.rows} == {"ok"}
     assert result.failures == [] and index.is_file()
     warned = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
@@ -261,7 +261,7 @@ def test_an_unwritable_cache_dir_is_one_warning_and_results_are_kept(tmp_path, c
 
 
 def test_plots_are_cached_in_the_chosen_cache_dir_and_not_without_a_cache(tmp_path, monkeypatch):
-    run = dict(case_names=["manufactured2d"], levels=[0, 1], adapter_names=["reference", "skfem"])
+    run = dict(cases=["manufactured2d"], levels=[0, 1], adapters=["reference", "skfem"])
     _run(tmp_path, cache_dir=tmp_path / "cache", **run)
     assert len(list((tmp_path / "cache" / "plots").glob("*.png"))) >= 2  # convergence, timings
     _, index = _run(tmp_path / "uncached", cache_dir=tmp_path / "uncached-cache", use_cache=False, **run)

@@ -2,6 +2,7 @@
 the cache, and — the negative tests — a framework with a deliberate mistake fails the
 run with a diagnosis of what the mistake looks like."""
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -12,14 +13,21 @@ import pytest
 
 from femcheck.cli import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, main
 from femcheck.harness import run_suite
+from femcheck.runner import Selection
 
 FAULTS = "tests.fault_adapters"
 
 
+SELECTION_FIELDS = {field.name for field in dataclasses.fields(Selection)}
+
+
 def _run(tmp_path, **kwargs):
-    defaults = dict(report_dir=tmp_path / "report", cache_dir=tmp_path / "cache",
-                    baseline_dir=tmp_path / "baselines", quiet=True)
-    return run_suite(**(defaults | kwargs))
+    """run_suite with Selection's fields (cases, adapters, levels, ...) and run keywords
+    mixed, writing into tmp_path."""
+    what = {key: kwargs.pop(key) for key in list(kwargs) if key in SELECTION_FIELDS}
+    how = dict(report_dir=tmp_path / "report", cache_dir=tmp_path / "cache",
+               baseline_dir=tmp_path / "baselines", quiet=True)
+    return run_suite(Selection(**what), **(how | kwargs))
 
 
 @pytest.mark.parametrize("argv", [
@@ -78,7 +86,7 @@ def test_a_run_writes_every_report_file_and_passes(tmp_path):
 
 
 def test_a_changed_baseline_fails_the_run_with_obtained_expected_and_difference(tmp_path):
-    result, _ = _run(tmp_path, case_names=["square"], adapter_names=["reference"], levels=[0],
+    result, _ = _run(tmp_path, cases=["square"], adapters=["reference"], levels=[0],
                      update_baselines=True)
     assert not result.failures
     stored = tmp_path / "baselines" / "square.json"
@@ -86,7 +94,7 @@ def test_a_changed_baseline_fails_the_run_with_obtained_expected_and_difference(
     entry = data["values"]["0"]["reference:superlu"]
     entry["strain_energy"] *= 1 + 1e-6  # a regression far above the baseline tolerance (1e-8)
     stored.write_text(json.dumps(data))
-    result, _ = _run(tmp_path, case_names=["square"], adapter_names=["reference"], levels=[0])
+    result, _ = _run(tmp_path, cases=["square"], adapters=["reference"], levels=[0])
     [failure] = result.failures
     assert failure["source"] == "baseline" and "strain_energy" in failure["name"]
     for word in ("obtained", "expected", "difference", "tolerance"):
@@ -94,8 +102,8 @@ def test_a_changed_baseline_fails_the_run_with_obtained_expected_and_difference(
 
 
 def test_wrong_plane_mode_fails_and_is_diagnosed(tmp_path):
-    result, index = _run(tmp_path, case_names=["cantilever"], levels=[2, 3],
-                         adapter_names=["reference", "skfem", f"{FAULTS}:WrongPlaneModeAdapter"])
+    result, index = _run(tmp_path, cases=["cantilever"], levels=[2, 3],
+                         adapters=["reference", "skfem", f"{FAULTS}:WrongPlaneModeAdapter"])
     failed = {(c["adapter"], c["quantity"]) for c in result.failures}
     wrong = f"{FAULTS}:WrongPlaneModeAdapter"
     assert (wrong, "max_diff_vs_oracle") in failed
@@ -110,15 +118,15 @@ def test_wrong_plane_mode_fails_and_is_diagnosed(tmp_path):
 
 
 def test_rigid_shift_is_diagnosed_as_a_boundary_condition_mismatch(tmp_path):
-    result, _ = _run(tmp_path, case_names=["square"], levels=[2],
-                     adapter_names=["reference", f"{FAULTS}:ShiftedAdapter"])
+    result, _ = _run(tmp_path, cases=["square"], levels=[2],
+                     adapters=["reference", f"{FAULTS}:ShiftedAdapter"])
     [row] = [r for r in result.rows if r["adapter"].endswith("ShiftedAdapter")]
     assert "rigid" in row["diagnosis"]
 
 
 def test_a_crashing_adapter_fails_the_run_but_keeps_the_others(tmp_path):
-    result, _ = _run(tmp_path, case_names=["square"], levels=[0],
-                     adapter_names=["reference", "tests.test_adapters_isolation:CrashingAdapter", "skfem"])
+    result, _ = _run(tmp_path, cases=["square"], levels=[0],
+                     adapters=["reference", "tests.test_adapters_isolation:CrashingAdapter", "skfem"])
     statuses = {r["adapter"]: r["status"] for r in result.rows}
     assert statuses["reference"] == "ok" and statuses["skfem"] == "ok"
     assert statuses["tests.test_adapters_isolation:CrashingAdapter"] == "failed"

@@ -20,6 +20,7 @@ from adapters import get_adapter, run_isolated
 from adapters.mesh_maps import locate_facets
 from femcheck.cli import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, main
 from femcheck.harness import run_suite
+from femcheck.runner import Selection
 from contracts.problem import build_problem
 
 ROUND_OFF = 1e-10  # same mesh, same forms, direct solves: only round-off differs
@@ -278,8 +279,8 @@ def test_a_user_adapter_that_cannot_be_imported_is_tried_once_per_run(tmp_path, 
     (tmp_path / "slow.py").write_text(f"import time\nopen({str(imports)!r}, 'a').write('imported\\n')\n"
                                       "time.sleep(600)\n")
     monkeypatch.chdir(tmp_path)
-    result, _ = run_suite(case_names=["square"], levels=[0, 1, 2], adapter_names=["reference", "slow:MyFem"],
-                          timeout=2, report_dir=tmp_path / "report", cache_dir=tmp_path / "cache",
+    selection = Selection(["square"], ["reference", "slow:MyFem"], levels=[0, 1, 2], timeout=2)
+    result, _ = run_suite(selection, report_dir=tmp_path / "report", cache_dir=tmp_path / "cache",
                           baseline_dir=tmp_path / "baselines", quiet=True)
     assert imports.read_text().split() == ["imported"]
     slow = [row for row in result.rows if row["adapter"] == "slow:MyFem"]
