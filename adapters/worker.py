@@ -17,9 +17,9 @@ import json
 import sys
 import traceback
 
-from contracts.sources import imported_sources
 from contracts.problem import build_problem
 from contracts.solution import Solution, failed, save_solution
+from contracts.sources import imported_sources
 
 from . import get_adapter
 from .skips import skip_reason

@@ -158,7 +158,6 @@ def command_list() -> int:
 def command_run(args: argparse.Namespace) -> int:
     import cases
     from adapters import ADAPTERS
-
     from femcheck.harness import run_suite
     from femcheck.runner import Selection
 

@@ -19,7 +19,15 @@ import pandas as pd
 from femcheck import environment
 from femcheck.cache import ResultCache
 from femcheck.faults import UnusableFolder
-from femcheck.runner import ORACLE, CaseLevel, RunResult, Selection, analyse_run, planned_runs, solve_all
+from femcheck.runner import (
+    ORACLE,
+    CaseLevel,
+    RunResult,
+    Selection,
+    analyse_run,
+    planned_runs,
+    solve_all,
+)
 
 ERROR_NORMS = ("l2_error", "h1_error", "energy_error")
 

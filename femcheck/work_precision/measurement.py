@@ -20,7 +20,6 @@ from femcheck.measures import NORMS, PHASES
 
 from .selection import BenchSelection
 
-
 #: the columns a scaling exponent is fitted for
 SCALED = tuple(f"time_{phase}" for phase in PHASES) + ("time_compute", "time_wall")
 
@@ -33,10 +32,9 @@ def measure(selection: BenchSelection, progress=lambda message: None) -> tuple[p
     ``harness_peak_mb``).
     """
     from adapters import get_adapter
-
     from contracts.problem import build_problem
-    from femcheck.runner import problem_spec
     from contracts.solution import failed
+    from femcheck.runner import problem_spec
 
     raw, results, pending = [], [], []
     for case in selection.cases:
