@@ -81,7 +81,8 @@ class Adapter(ABC):
             direct = prefers_direct(n_dofs, dim)
             return self.direct_solvers[0] if direct else self.iterative_solvers[0]
         raise ValueError(
-            f"{self.name}: unknown solver {requested!r}; valid: {', '.join(GENERIC_SOLVERS + known)}"
+            f"{self.name}: unknown solver {requested!r}; "
+            f"valid: {', '.join(GENERIC_SOLVERS + known)}"
         )
 
     def assemble_matrices(self, problem: Problem, damping=None) -> DynamicSystem:
@@ -135,7 +136,8 @@ def module_available(module: str, framework: str, timeout: float = 120.0) -> tup
         child = subprocess.run([sys.executable, "-c", f"import {module}"], capture_output=True,
                                text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
-        return False, f"{framework} not importable: importing {module} took more than {timeout:.0f} s"
+        return False, (f"{framework} not importable: importing {module} took more than "
+                       f"{timeout:.0f} s")
     if child.returncode != 0:
         lines = (child.stderr.strip().splitlines() or [f"exit status {child.returncode}"])
         return False, f"{framework} not importable: {lines[-1]}"

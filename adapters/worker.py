@@ -59,10 +59,12 @@ def describe(name: str, call_available: bool) -> None:
     except (Exception, SystemExit) as error:  # user code: a SyntaxError or sys.exit() too
         _say({"imported": False, "error": f"{type(error).__name__}: {error}"})
         return
-    _say({"imported": True, "name": str(adapter.name or name), "capabilities": sorted(adapter.capabilities),
+    module = sys.modules[type(adapter).__module__]
+    _say({"imported": True, "name": str(adapter.name or name),
+          "capabilities": sorted(adapter.capabilities),
           "own_can_solve": type(adapter).can_solve is not Adapter.can_solve,
           "framework_versions": dict(adapter.framework_versions()),  # part of the cache key
-          "module_file": str(getattr(sys.modules[type(adapter).__module__], "__file__", None) or "")})
+          "module_file": str(getattr(module, "__file__", None) or "")})
     if call_available:
         try:
             ok, why = adapter.available()

@@ -83,7 +83,8 @@ def problem_spec(case: str, level: int, params: dict) -> dict:
 
 def file_spec(path: str) -> dict:
     """How a child process rebuilds a Problem loaded from a mesh-file description."""
-    return {"factory": "cases.mesh_file:load_case", "args": [str(Path(path).resolve())], "kwargs": {}}
+    return {"factory": "cases.mesh_file:load_case", "args": [str(Path(path).resolve())],
+            "kwargs": {}}
 
 
 def planned_runs(selection: Selection) -> list[tuple[str, int, dict]]:
@@ -94,8 +95,8 @@ def planned_runs(selection: Selection) -> list[tuple[str, int, dict]]:
     for case in selection.cases:
         levels = selection.levels if selection.levels is not None else cases.CASES[case].levels
         planned += [(case, level, problem_spec(case, level, selection.params)) for level in levels]
-    planned += [(label, 0, file_spec(path))
-                for label, path in zip(case_file_labels(selection.case_files), selection.case_files)]
+    labels = case_file_labels(selection.case_files)
+    planned += [(label, 0, file_spec(path)) for label, path in zip(labels, selection.case_files)]
     return planned
 
 
@@ -132,9 +133,8 @@ def solve_all(
             problem = build_problem(spec)
         except Exception as error:  # a bad case is a recorded failure of every adapter
             reason = f"building the problem failed: {type(error).__name__}: {error}"
-            runs.append(
-                CaseLevel(case, level, None, {a: failed(a, case, level, reason) for a in selection.adapters}, reason)
-            )
+            failures = {a: failed(a, case, level, reason) for a in selection.adapters}
+            runs.append(CaseLevel(case, level, None, failures, reason))
             for name in selection.adapters:
                 progress(f"{label} · {name}: failed ({reason})")
             continue
@@ -143,7 +143,8 @@ def solve_all(
             solution = _solve_one(name, problem, spec, selection, cache, get_adapter, run_isolated)
             solutions[name] = solution
             cached = " (cached)" if solution.extra.get("cached") else ""
-            progress(f"{label} · {name}: {solution.status}{cached} {solution.reason[:100]}".rstrip())
+            message = f"{label} · {name}: {solution.status}{cached} {solution.reason[:100]}"
+            progress(message.rstrip())
         runs.append(CaseLevel(case, level, problem, solutions))
     return runs
 
@@ -162,11 +163,13 @@ def _solve_one(name, problem, spec, selection, cache, get_adapter, run_isolated)
         options = selection.options.get(name, {})
         key = solve_key(name, problem, options, n_ranks, adapter.framework_versions())
         hit = cache.get(key, problem)
-        if hit is not None and admit(hit, problem, name).ok:  # an entry that fails admission is a miss
+        # an entry that fails admission is a miss
+        if hit is not None and admit(hit, problem, name).ok:
             hit.extra.update(cached=True, cache_key=key)
             return hit
         started = time.perf_counter()
-        solution = admit(run_isolated(name, spec, options, timeout=selection.timeout, n_ranks=n_ranks), problem, name)
+        fresh = run_isolated(name, spec, options, timeout=selection.timeout, n_ranks=n_ranks)
+        solution = admit(fresh, problem, name)
         solution.timings.setdefault("wall", time.perf_counter() - started)
         cache.put(key, solution, problem)
         solution.extra["cache_key"] = key
@@ -174,7 +177,8 @@ def _solve_one(name, problem, spec, selection, cache, get_adapter, run_isolated)
     except AdapterCallFailed as error:  # a user's adapter that hung or raised outside solve()
         return failed(name, case, level, str(error), status=error.status)
     except Exception as error:  # the harness must outlive any one adapter
-        return failed(name, case, level, f"harness error: {type(error).__name__}: {error}\n{traceback.format_exc(limit=3)}")
+        return failed(name, case, level, f"harness error: {type(error).__name__}: {error}\n"
+                                         f"{traceback.format_exc(limit=3)}")
 
 
 def analyse_run(run: CaseLevel, cache: ResultCache | None = None) -> list[dict]:
@@ -224,7 +228,8 @@ def analyse_run(run: CaseLevel, cache: ResultCache | None = None) -> list[dict]:
         for probe_name, probe in problem.probes.items():
             row[f"probe:{probe_name}"] = float(u[probe.node, probe.component])
             if problem.exact is not None:
-                exact_value = problem.exact.displacement(problem.mesh.points[[probe.node]])[0, probe.component]
+                exact = problem.exact.displacement(problem.mesh.points[[probe.node]])
+                exact_value = exact[0, probe.component]
                 row[f"probe:{probe_name}:exact"] = float(exact_value)
     return rows
 

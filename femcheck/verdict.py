@@ -45,7 +45,8 @@ def oracle_tolerance(row: dict, problem=None) -> tuple[float, str]:
 def _oracle_checks(rows: list[dict], problems: dict) -> list[dict]:
     records = []
     for row in rows:
-        if row["adapter"] == ORACLE or row["status"] != "ok" or row.get("max_diff_vs_oracle") is None:
+        if (row["adapter"] == ORACLE or row["status"] != "ok"
+                or row.get("max_diff_vs_oracle") is None):
             continue
         atol, reason = oracle_tolerance(row, problems.get((row["case"], row["level"])))
         prefix = f"{row['case']}/L{row['level']}/{row['adapter']}"
@@ -93,7 +94,8 @@ def _declared_checks(frame: pd.DataFrame) -> list[dict]:
                 if obtained is None or pd.isna(obtained):
                     continue
                 name = f"{case}/L{row['level']}/{adapter}/{declared.quantity}"
-                records.append(check_record(evaluate(check, float(obtained)), name, case, int(row["level"]), adapter))
+                records.append(check_record(evaluate(check, float(obtained)), name, case,
+                                            int(row["level"]), adapter))
     return records
 
 
@@ -111,7 +113,8 @@ def _order(group: pd.DataFrame, quantity: str, finest: int | None) -> float | No
     usable = errors.notna() & (errors > 0)
     if usable.sum() < max(2, finest or 2):
         return None
-    return observed_order(group["h"][usable].to_numpy(float), errors[usable].to_numpy(float), finest)
+    return observed_order(group["h"][usable].to_numpy(float), errors[usable].to_numpy(float),
+                          finest)
 
 
 def _baseline_checks(frame: pd.DataFrame, root: Path, update: bool,
@@ -138,8 +141,8 @@ def _baseline_checks(frame: pd.DataFrame, root: Path, update: bool,
             values = {q: float(row[q]) for q in (*BASELINE_QUANTITIES, *probes)
                       if row.get(q) is not None and np.isfinite(row[q])}
             floor = base.rtol * float(row.get("max_displacement") or 0.0)
-            overrides = {q: Tolerance(floor, base.rtol, f"{base.reason}; absolute floor 1e-8 × max |u| "
-                                      f"= {floor:.2g} for a nodal value") for q in probes}
+            why = f"{base.reason}; absolute floor 1e-8 × max |u| = {floor:.2g} for a nodal value"
+            overrides = {q: Tolerance(floor, base.rtol, why) for q in probes}
             try:
                 results = compare_to_baseline(name, {str(row["level"]): {key: values}}, folder,
                                               update=update, overrides=overrides)
@@ -147,7 +150,8 @@ def _baseline_checks(frame: pd.DataFrame, root: Path, update: bool,
                 records.append(_unreadable_baseline(case, int(row["level"]), key, error))
                 continue
             for result in results:
-                records.append(check_record(result, result.check.quantity, case, int(row["level"]), key))
+                records.append(check_record(result, result.check.quantity, case,
+                                            int(row["level"]), key))
     return records
 
 

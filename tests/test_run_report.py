@@ -17,8 +17,9 @@ from femcheck.runner import Selection
 def failed_run(tmp_path_factory):
     """The oracle and a shifted adapter on square level 0: the cross-check fails."""
     folder = tmp_path_factory.mktemp("run_report")
-    result, index = run_suite(Selection(["square"], ["reference", "tests.fault_adapters:ShiftedAdapter"],
-                                        levels=[0]),
+    selection = Selection(["square"], ["reference", "tests.fault_adapters:ShiftedAdapter"],
+                          levels=[0])
+    result, index = run_suite(selection,
                               report_dir=folder / "report", cache_dir=folder / "cache",
                               baseline_dir=folder / "baselines", quiet=True)
     return result, index

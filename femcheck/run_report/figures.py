@@ -29,14 +29,16 @@ def write_plots(rows: pd.DataFrame, convergence: pd.DataFrame, folder: Path,
         relative = group.get(f"{NORMS[0]}_relative_error")
         if relative is not None and (relative > 1e-10).sum() >= 2:
             columns = ["adapter", "level", "h", *(f"{n}_error" for n in NORMS)]
-            plots["convergence"].append(_cached_plot(cache, folder / f"convergence_{case}.png",
-                                                     _plot_convergence, case, group[columns], convergence))
+            plots["convergence"].append(_cached_plot(
+                cache, folder / f"convergence_{case}.png", _plot_convergence, case,
+                group[columns], convergence))
         if "max_diff_vs_oracle" in group and group["max_diff_vs_oracle"].notna().any():
             columns = ["adapter", "level", "max_diff_vs_oracle", "energy_diff_vs_oracle"]
             plots["differences"].append(_cached_plot(cache, folder / f"differences_{case}.png",
                                                      _plot_differences, case, group[columns]))
-    timing_columns = ["case", "adapter", "level", *(f"time_{p}" for p in PHASES if f"time_{p}" in ok)]
-    plots["timings"].append(_cached_plot(cache, folder / "timings.png", _plot_timings, ok[timing_columns]))
+    timed = [f"time_{phase}" for phase in PHASES if f"time_{phase}" in ok]
+    plots["timings"].append(_cached_plot(cache, folder / "timings.png", _plot_timings,
+                                         ok[["case", "adapter", "level", *timed]]))
     return plots
 
 
@@ -52,7 +54,8 @@ def _cached_plot(cache: ResultCache | None, path: Path, draw, *data) -> Path:
 
     digest = hashlib.sha256(inspect.getsource(draw).encode())
     for item in data:
-        digest.update(item.to_csv().encode() if isinstance(item, pd.DataFrame) else repr(item).encode())
+        text = item.to_csv() if isinstance(item, pd.DataFrame) else repr(item)
+        digest.update(text.encode())
     key = digest.hexdigest()[:32]
     if cache is not None and cache.fetch_plot(key, path):
         return path
@@ -62,7 +65,8 @@ def _cached_plot(cache: ResultCache | None, path: Path, draw, *data) -> Path:
     return path
 
 
-def _plot_convergence(case: str, group: pd.DataFrame, convergence: pd.DataFrame, path: Path) -> Path:
+def _plot_convergence(case: str, group: pd.DataFrame, convergence: pd.DataFrame,
+                      path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     figure, axes = plt.subplots(1, len(NORMS), figsize=(4.2 * len(NORMS), 3.6), squeeze=False)
@@ -80,7 +84,8 @@ def _plot_convergence(case: str, group: pd.DataFrame, convergence: pd.DataFrame,
         errors = group[column][group[column] > 0]
         if len(h) >= 2 and not errors.empty:
             anchor = errors.min()
-            axis.loglog(h, anchor * (h / h[0]) ** expected, "k--", lw=1, label=f"slope {expected:g}")
+            axis.loglog(h, anchor * (h / h[0]) ** expected, "k--", lw=1,
+                        label=f"slope {expected:g}")
         axis.set_xlabel("h (largest edge)")
         axis.set_ylabel(f"{norm} error")
         axis.set_title(f"{case}: {norm}")
@@ -93,7 +98,9 @@ def _plot_convergence(case: str, group: pd.DataFrame, convergence: pd.DataFrame,
     return path
 
 
-def _fitted_order(convergence: pd.DataFrame, case: str, adapter: str, norm: str) -> tuple[float, int] | None:
+def _fitted_order(convergence: pd.DataFrame, case: str, adapter: str,
+                  norm: str) -> tuple[float, int] | None:
+    """(observed order, levels fitted) of ``norm``'s error, or None when none was fitted."""
     if convergence.empty:
         return None
     match = convergence[(convergence["case"] == case) & (convergence["adapter"] == adapter)
@@ -112,9 +119,10 @@ def _plot_differences(case: str, group: pd.DataFrame, path: Path) -> Path:
         if adapter == ORACLE:
             continue
         series = series.sort_values("level")
-        axis.semilogy(series["level"], np.maximum(series["max_diff_vs_oracle"], floor), "o-", label=f"{adapter}: u")
-        axis.semilogy(series["level"], np.maximum(series["energy_diff_vs_oracle"].abs(), floor), "s:",
-                      label=f"{adapter}: energy")
+        displacement = np.maximum(series["max_diff_vs_oracle"], floor)
+        energy = np.maximum(series["energy_diff_vs_oracle"].abs(), floor)
+        axis.semilogy(series["level"], displacement, "o-", label=f"{adapter}: u")
+        axis.semilogy(series["level"], energy, "s:", label=f"{adapter}: energy")
     axis.set_xlabel("level")
     axis.axhline(1e-10, color="k", ls="--", lw=1, label="1e-10: direct-solve tolerance floor")
     axis.set_ylabel("relative difference to the oracle")

@@ -23,9 +23,12 @@ def write_junit(result: RunResult, path: Path) -> None:
             failures=str(sum(c in result.failures for c in checks)), skipped=str(len(case_skips)),
         )
         for check in checks:
-            testcase = ElementTree.SubElement(suite, "testcase", classname=f"femcheck.{case}", name=check["name"])
+            testcase = ElementTree.SubElement(suite, "testcase", classname=f"femcheck.{case}",
+                                              name=check["name"])
             if check in result.failures:
-                ElementTree.SubElement(testcase, "failure", message=check["message"][:500]).text = check["message"]
+                failure = ElementTree.SubElement(testcase, "failure",
+                                                 message=check["message"][:500])
+                failure.text = check["message"]
             elif check["status"] == "missing":
                 ElementTree.SubElement(testcase, "skipped", message=check["message"][:500])
         for row in case_skips:

@@ -31,7 +31,8 @@ def write_nodal_results(result: RunResult, folder: Path) -> None:
                                 displacement=solution.displacement)
             point_data[f"u_{name}"] = _as_3d(solution.displacement)
             if oracle is not None and oracle.ok and name != ORACLE:
-                point_data[f"u_{name}_minus_{ORACLE}"] = _as_3d(solution.displacement - oracle.displacement)
+                difference = solution.displacement - oracle.displacement
+                point_data[f"u_{name}_minus_{ORACLE}"] = _as_3d(difference)
         if not point_data or mesh.dim == 1:
             continue
         cell_type = {2: "triangle", 3: "tetra"}[mesh.dim]

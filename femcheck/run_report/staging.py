@@ -22,7 +22,8 @@ def stage_report_folder(folder: Path) -> Path:
     """
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
-        raise NotADirectoryError(f"report folder {folder} is a file, expected a folder or a new path")
+        raise NotADirectoryError(f"report folder {folder} is a file, expected a folder or a "
+                                 "new path")
     staging = folder.parent / f".{folder.name}.partial-{os.getpid()}"
     staging.mkdir(parents=True, exist_ok=True)
     probe = staging / ".write-test"
