@@ -33,9 +33,12 @@ Exit status: 0 every check passed, 1 a check failed, 2 usage error.
 
 # Further commands, each a module with add_arguments(parser) and run(args) -> exit status.
 EXTRA_COMMANDS = {
-    "bench": ("femcheck.work_precision", "work-precision benchmark: error against run time per adapter and solver"),
-    "stress": ("femcheck.stress", "numerical-stability stress tests: time steps, locking, conditioning, scaling"),
-    "dynamics": ("femcheck.dynamics_crosscheck", "dynamics cross-checks: M, K, C, trajectories and natural frequencies"),
+    "bench": ("femcheck.work_precision",
+              "work-precision benchmark: error against run time per adapter and solver"),
+    "stress": ("femcheck.stress",
+               "numerical-stability stress tests: time steps, locking, conditioning, scaling"),
+    "dynamics": ("femcheck.dynamics_crosscheck",
+                 "dynamics cross-checks: M, K, C, trajectories and natural frequencies"),
 }
 
 
@@ -76,7 +79,8 @@ def check_problems_build(case_names: list[str], levels: list[int] | None, params
             cases.load_case(path)
         except Exception as error:  # a CaseFileError's message starts with its file already
             named = getattr(error, "path", None) is not None
-            raise UsageError(("" if named else f"--case-file {path}: ") + _input_error(error)) from None
+            where = "" if named else f"--case-file {path}: "
+            raise UsageError(where + _input_error(error)) from None
 
 
 def _input_error(error: Exception) -> str:
@@ -104,24 +108,35 @@ def build_parser() -> argparse.ArgumentParser:
                               formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     run.add_argument("--cases", help="comma-separated case names (default: every built-in case)")
     run.add_argument("--case-file", action="append", default=[], metavar="JSON",
-                     help="a case loaded from a mesh file description (repeatable; see cases/mesh_file.py)")
-    run.add_argument("--adapters", help="comma-separated adapter names, or 'module:Class' of your own, "
-                     "imported from the femcheck repository, the current directory or PYTHONPATH, "
-                     "in that order (default: every adapter)")
-    run.add_argument("--levels", help="comma-separated refinement levels (default: each case's own)")
+                     help="a case loaded from a mesh file description (repeatable; see "
+                     "cases/mesh_file.py)")
+    run.add_argument("--adapters", help="comma-separated adapter names, or 'module:Class' of your "
+                     "own, imported from the femcheck repository, the current directory or "
+                     "PYTHONPATH, in that order (default: every adapter)")
+    run.add_argument("--levels",
+                     help="comma-separated refinement levels (default: each case's own)")
     run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                      help="a case parameter applied to every selected case (repeatable)")
-    run.add_argument("--solver", help="solver for every adapter: direct, iterative (CG + AMG) or auto (by problem size)")
-    run.add_argument("--ranks", type=int, default=1, help="MPI ranks for adapters that run under mpirun")
-    run.add_argument("--timeout", type=float, default=600.0, help="seconds before one adapter run is killed")
+    run.add_argument("--solver", help="solver for every adapter: direct, iterative (CG + AMG) or "
+                     "auto (by problem size)")
+    run.add_argument("--ranks", type=int, default=1,
+                     help="MPI ranks for adapters that run under mpirun")
+    run.add_argument("--timeout", type=float, default=600.0,
+                     help="seconds before one adapter run is killed")
     run.add_argument("--fit-levels", type=int, metavar="N",
-                     help="fit observed convergence orders on the finest N levels (default: all levels)")
-    run.add_argument("--report-dir", type=Path, help="report folder (default: reports/<timestamp>)")
-    run.add_argument("--baseline-dir", type=Path, help="where baselines are stored (default: baselines/)")
-    run.add_argument("--cache-dir", type=Path, help="where solved results (and, in plots/, report plots) are cached (default: .cache/results/)")
-    run.add_argument("--no-cache", action="store_true", help="solve again even when an unchanged result is cached")
+                     help="fit observed convergence orders on the finest N levels (default: all "
+                     "levels)")
+    run.add_argument("--report-dir", type=Path,
+                     help="report folder (default: reports/<timestamp>)")
+    run.add_argument("--baseline-dir", type=Path,
+                     help="where baselines are stored (default: baselines/)")
+    run.add_argument("--cache-dir", type=Path, help="where solved results (and, in plots/, report "
+                     "plots) are cached (default: .cache/results/)")
+    run.add_argument("--no-cache", action="store_true",
+                     help="solve again even when an unchanged result is cached")
     run.add_argument("--update-baselines", action="store_true",
-                     help="rewrite the stored baselines from this run instead of checking against them")
+                     help="rewrite the stored baselines from this run instead of checking against "
+                     "them")
     run.add_argument("--quiet", action="store_true", help="no progress output")
 
     for name, (module, summary) in EXTRA_COMMANDS.items():
@@ -143,14 +158,16 @@ def command_list() -> int:
     print("Cases:")
     for name, info in cases.CASES.items():
         exact = "exact solution" if info.has_exact else "no exact solution"
-        levels = f"default levels {','.join(map(str, info.levels))}" if info.levels else "not in the default suite"
+        levels = (f"default levels {','.join(map(str, info.levels))}" if info.levels
+                  else "not in the default suite")
         print(f"  {name:16s} {info.description}\n{'':18s}[{info.dims}D; {levels}; {exact}]")
     print("\nAdapters:")
     for name in ADAPTERS:
         adapter = get_adapter(name)
         available, why = adapter.available()
         state = "available" if available else f"NOT available: {why}"
-        print(f"  {name:10s} {state}\n             capabilities: {', '.join(sorted(adapter.capabilities))}")
+        capabilities = ", ".join(sorted(adapter.capabilities))
+        print(f"  {name:10s} {state}\n             capabilities: {capabilities}")
     return EXIT_PASS
 
 
@@ -175,7 +192,8 @@ def command_run(args: argparse.Namespace) -> int:
     if from_file:
         needs = "; ".join(f"{c} needs {', '.join(cases.CASES[c].required)}" for c in from_file)
         hint = " (give the file with --case-file FILE)" if "mesh_file" in from_file else ""
-        raise UsageError(f"case(s) {', '.join(from_file)} cannot run from --cases alone: {needs}{hint}")
+        raise UsageError(f"case(s) {', '.join(from_file)} cannot run from --cases alone: "
+                         f"{needs}{hint}")
     for path in args.case_file:
         if not Path(path).is_file():
             raise UsageError(f"--case-file {path}: no such file")
@@ -229,8 +247,9 @@ def check_user_adapters_import(adapter_names: list[str], timeout: float) -> None
             continue
         found = describe_adapter(name, timeout, call_available=False)
         if not found.imported:
-            raise UsageError(f"--adapters {name}: cannot import it: {found.error} (modules are looked up "
-                             "in the femcheck repository, then in the current directory, then on PYTHONPATH)")
+            raise UsageError(f"--adapters {name}: cannot import it: {found.error} (modules are "
+                             "looked up in the femcheck repository, then in the current "
+                             "directory, then on PYTHONPATH)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -254,7 +273,8 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyboardInterrupt, Interrupted) as interruption:
         # the running child was killed with its process group, temporary folders removed
         signum = getattr(interruption, "signum", signal.SIGINT)
-        print(f"\nfemcheck: interrupted by {signal.Signals(signum).name}; no report written", file=sys.stderr)
+        print(f"\nfemcheck: interrupted by {signal.Signals(signum).name}; no report written",
+              file=sys.stderr)
         return 128 + signum
 
 

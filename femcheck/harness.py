@@ -76,7 +76,8 @@ def convergence_studies(rows: list[dict], fit_levels: int | None = None) -> list
             records.append({
                 "case": case, "adapter": adapter, "quantity": quantity, "study": "observed order",
                 "levels": levels,
-                "observed_order": observed_order(h, values, min(fit_levels, len(h)) if fit_levels else None),
+                "observed_order": observed_order(h, values,
+                                                 min(fit_levels, len(h)) if fit_levels else None),
                 "fitted_levels": min(fit_levels or len(h), len(h)),
                 "last_rate": float(np.log(values[-2] / values[-1]) / np.log(h[-2] / h[-1])),
             })
@@ -119,7 +120,8 @@ def diagnose_differences(runs: list[CaseLevel], rows: list[dict], checks: list[d
                 continue
             if stiffness is None:
                 stiffness = stiffness_matrix(run.problem)
-            found = diagnose(run.problem, solution.displacement, oracle.displacement, stiffness=stiffness)
+            found = diagnose(run.problem, solution.displacement, oracle.displacement,
+                             stiffness=stiffness)
             by_key[(run.case, run.level, name)]["diagnosis"] = found.summary
 
 
@@ -181,18 +183,22 @@ def run_suite(
     from femcheck.verdict import evaluate_checks
 
     started = time.perf_counter()
-    cache = ResultCache(cache_dir, enabled=use_cache) if cache_dir else ResultCache(enabled=use_cache)
+    cache = (ResultCache(cache_dir, enabled=use_cache) if cache_dir
+             else ResultCache(enabled=use_cache))
     check_baseline_folder(Path(baseline_dir or DEFAULT_BASELINE_DIR))  # before anything is solved
     check_report_folder(Path(report_dir))
     progress = Progress(len(planned_runs(selection)) * len(selection.adapters), quiet)
     runs = solve_all(selection, cache, progress)
     rows = [row for run in runs for row in analyse_run(run, cache)]
     convergence = convergence_studies(rows, fit_levels)
-    checks = evaluate_checks(runs, rows, convergence, baseline_dir or DEFAULT_BASELINE_DIR, update_baselines,
+    checks = evaluate_checks(runs, rows, convergence, baseline_dir or DEFAULT_BASELINE_DIR,
+                             update_baselines,
                              None if baseline_dir else case_file_baseline_roots(selection))
     diagnose_differences(runs, rows, checks)
-    env = environment.machine() | {f"version {k}": v for k, v in environment.library_versions().items()}
-    result = RunResult(selection, runs, rows, convergence, checks, env, time.perf_counter() - started)
+    versions = environment.library_versions()
+    env = environment.machine() | {f"version {k}": v for k, v in versions.items()}
+    duration = time.perf_counter() - started
+    result = RunResult(selection, runs, rows, convergence, checks, env, duration)
     from femcheck.run_report import write_report
 
     index = write_report(result, Path(report_dir), cache)

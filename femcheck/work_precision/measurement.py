@@ -76,7 +76,8 @@ def _skip_reason(get_adapter, name: str, solver: str, problem) -> str:
     skip = skip_reason(adapter, problem)
     if skip is not None:
         return skip
-    if solver not in ("direct", "iterative") and solver not in adapter.direct_solvers + adapter.iterative_solvers:
+    known = ("direct", "iterative", *adapter.direct_solvers, *adapter.iterative_solvers)
+    if solver not in known:
         return f"{name} has no solver {solver!r}"
     return ""
 
