@@ -83,10 +83,17 @@ def _upper(name: str) -> bool:
 
 def test_the_graph_reader_sees_known_edges(graph):
     """Guards the reader itself: edges that certainly exist must be found."""
-    assert "femcheck.verdict" in graph["femcheck.runner"]
+    assert "femcheck.check_records" in graph["femcheck.runner"]
     assert "femcheck.stress.studies" in graph["femcheck.stress"]  # a relative import
     assert "femcheck.roundoff" in graph["femcheck.verdict"]  # a lazy import
-    assert ["femcheck.runner", "femcheck.verdict"] in import_cycles(graph)  # known, not ours
+    assert "femcheck.oracle" in graph["femcheck.verdict"]
+
+
+def test_the_runner_and_the_verdict_are_in_no_cycle(graph):
+    """verdict used to import ORACLE from runner, runner counts_as_failure from verdict."""
+    assert "femcheck.verdict" not in graph["femcheck.runner"]
+    in_cycles = {name for group in import_cycles(graph) for name in group}
+    assert not in_cycles & {"femcheck.runner", "femcheck.verdict", "femcheck.run_report"}
 
 
 def test_no_module_imports_the_command_line(graph):

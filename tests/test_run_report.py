@@ -9,7 +9,7 @@ import pytest
 
 from femcheck import rendering
 from femcheck.harness import run_suite
-from femcheck.run_report import page
+from femcheck.run_report import run_page as page
 from femcheck.runner import Selection
 
 

@@ -1,10 +1,10 @@
 """The report of a run: what ``femcheck run`` writes into its folder under reports/.
 
-- index.md and a self-contained index.html (``page``: the verdict first, tables, plots);
+- index.md and a self-contained index.html (``run_page``: the verdict first, tables, plots);
 - results.csv / results.json (one row per case × level × adapter), convergence.csv,
   checks.json, environment.json;
 - nodal/ (``nodal``): NPZ per adapter and one VTU per case and level, for ParaView;
-- plots (``figures``): error against h, differences to the oracle, time per phase;
+- plots (``run_figures``): error against h, differences to the oracle, time per phase;
 - junit.xml (``junit``): one test case per check, for CI systems.
 Everything is written into a staging folder renamed into place when complete (``staging``).
 """
@@ -21,10 +21,10 @@ from femcheck.cache import ResultCache
 from femcheck.rendering import jsonable
 from femcheck.runner import RunResult
 
-from .figures import write_plots
 from .junit import write_junit
 from .nodal import write_nodal_results
-from .page import verdict_line, write_page
+from .run_figures import write_plots
+from .run_page import verdict_line, write_page
 from .staging import publish_report_folder, stage_report_folder
 
 
