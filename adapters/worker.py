@@ -17,11 +17,12 @@ import json
 import sys
 import traceback
 
-from contracts.sources import imported_sources
 from contracts.problem import build_problem
 from contracts.solution import Solution, failed, save_solution
+from contracts.sources import imported_sources
 
 from . import get_adapter
+from .skips import skip_reason
 
 
 def run_job(job: dict):
@@ -30,13 +31,10 @@ def run_job(job: dict):
     case, level = str(args[0]) if args else "?", int(args[1]) if len(args) > 1 else -1
     try:
         adapter = get_adapter(job["adapter"])
-        ok, reason = adapter.available()
-        if not ok:
-            return failed(job["adapter"], case, level, reason, status="skipped")
         problem = build_problem(job["spec"])
-        ok, reason = adapter.can_solve(problem)
-        if not ok:
-            return failed(adapter.name, problem.name, problem.level, reason, status="skipped")
+        skip = skip_reason(adapter, problem)
+        if skip is not None:
+            return failed(job["adapter"], problem.name, problem.level, skip, status="skipped")
         solution = adapter.solve(problem, job.get("options", {}))
         if not isinstance(solution, Solution):  # it could not even be written: say what it was
             return failed(job["adapter"], case, level, f"{job['adapter']}: solve() returned a "
@@ -61,10 +59,12 @@ def describe(name: str, call_available: bool) -> None:
     except (Exception, SystemExit) as error:  # user code: a SyntaxError or sys.exit() too
         _say({"imported": False, "error": f"{type(error).__name__}: {error}"})
         return
-    _say({"imported": True, "name": str(adapter.name or name), "capabilities": sorted(adapter.capabilities),
+    module = sys.modules[type(adapter).__module__]
+    _say({"imported": True, "name": str(adapter.name or name),
+          "capabilities": sorted(adapter.capabilities),
           "own_can_solve": type(adapter).can_solve is not Adapter.can_solve,
           "framework_versions": dict(adapter.framework_versions()),  # part of the cache key
-          "module_file": str(getattr(sys.modules[type(adapter).__module__], "__file__", None) or "")})
+          "module_file": str(getattr(module, "__file__", None) or "")})
     if call_available:
         try:
             ok, why = adapter.available()

@@ -19,7 +19,15 @@ import pandas as pd
 from femcheck import environment
 from femcheck.cache import ResultCache
 from femcheck.faults import UnusableFolder
-from femcheck.runner import ORACLE, CaseLevel, RunResult, Selection, analyse_run, planned_runs, solve_all
+from femcheck.runner import (
+    ORACLE,
+    CaseLevel,
+    RunResult,
+    Selection,
+    analyse_run,
+    planned_runs,
+    solve_all,
+)
 
 ERROR_NORMS = ("l2_error", "h1_error", "energy_error")
 
@@ -68,7 +76,8 @@ def convergence_studies(rows: list[dict], fit_levels: int | None = None) -> list
             records.append({
                 "case": case, "adapter": adapter, "quantity": quantity, "study": "observed order",
                 "levels": levels,
-                "observed_order": observed_order(h, values, min(fit_levels, len(h)) if fit_levels else None),
+                "observed_order": observed_order(h, values,
+                                                 min(fit_levels, len(h)) if fit_levels else None),
                 "fitted_levels": min(fit_levels or len(h), len(h)),
                 "last_rate": float(np.log(values[-2] / values[-1]) / np.log(h[-2] / h[-1])),
             })
@@ -111,7 +120,8 @@ def diagnose_differences(runs: list[CaseLevel], rows: list[dict], checks: list[d
                 continue
             if stiffness is None:
                 stiffness = stiffness_matrix(run.problem)
-            found = diagnose(run.problem, solution.displacement, oracle.displacement, stiffness=stiffness)
+            found = diagnose(run.problem, solution.displacement, oracle.displacement,
+                             stiffness=stiffness)
             by_key[(run.case, run.level, name)]["diagnosis"] = found.summary
 
 
@@ -151,45 +161,45 @@ class Progress:
 
 
 def run_suite(
+    selection: Selection,
     *,
-    case_names: list[str],
-    adapter_names: list[str],
     report_dir: Path,
-    case_files: list[Path] = (),
-    levels: list[int] | None = None,
-    params: dict | None = None,
-    options: dict | None = None,
-    n_ranks: int = 1,
-    timeout: float = 600.0,
+    cache_dir: Path | None = None,
+    baseline_dir: Path | None = None,
     use_cache: bool = True,
     update_baselines: bool = False,
     quiet: bool = False,
-    cache_dir: Path | None = None,
-    baseline_dir: Path | None = None,
     fit_levels: int | None = None,
 ) -> tuple[RunResult, Path]:
-    """Run the selection end to end and write the report; returns (result, index.md)."""
+    """Run ``selection`` end to end and write the report; returns (result, index.md).
+
+    The selection says what to run; the keywords say how and where to write: the report
+    folder, the result cache (off with ``use_cache=False``), the baselines (when
+    ``baseline_dir`` is None: baselines/, and each case file's own folder; rewritten with
+    ``update_baselines``) and the
+    number of finest levels an observed order is fitted on (``fit_levels``, all when None).
+    """
     from contracts.checks import DEFAULT_BASELINE_DIR
     from femcheck.verdict import evaluate_checks
 
     started = time.perf_counter()
-    selection = Selection(
-        cases=list(case_names), adapters=list(adapter_names), levels=levels, n_ranks=n_ranks,
-        timeout=timeout, options=options or {}, params=params or {}, case_files=[str(p) for p in case_files],
-    )
-    cache = ResultCache(cache_dir, enabled=use_cache) if cache_dir else ResultCache(enabled=use_cache)
+    cache = (ResultCache(cache_dir, enabled=use_cache) if cache_dir
+             else ResultCache(enabled=use_cache))
     check_baseline_folder(Path(baseline_dir or DEFAULT_BASELINE_DIR))  # before anything is solved
     check_report_folder(Path(report_dir))
     progress = Progress(len(planned_runs(selection)) * len(selection.adapters), quiet)
     runs = solve_all(selection, cache, progress)
     rows = [row for run in runs for row in analyse_run(run, cache)]
     convergence = convergence_studies(rows, fit_levels)
-    checks = evaluate_checks(runs, rows, convergence, baseline_dir or DEFAULT_BASELINE_DIR, update_baselines,
+    checks = evaluate_checks(runs, rows, convergence, baseline_dir or DEFAULT_BASELINE_DIR,
+                             update_baselines,
                              None if baseline_dir else case_file_baseline_roots(selection))
     diagnose_differences(runs, rows, checks)
-    env = environment.machine() | {f"version {k}": v for k, v in environment.library_versions().items()}
-    result = RunResult(selection, runs, rows, convergence, checks, env, time.perf_counter() - started)
-    from femcheck.report import write_report
+    versions = environment.library_versions()
+    env = environment.machine() | {f"version {k}": v for k, v in versions.items()}
+    duration = time.perf_counter() - started
+    result = RunResult(selection, runs, rows, convergence, checks, env, duration)
+    from femcheck.run_report import write_report
 
     index = write_report(result, Path(report_dir), cache)
     return result, index
@@ -199,9 +209,9 @@ def check_report_folder(folder: Path) -> None:
     """Raise UnusableFolder unless the report of ``folder`` can be written.
 
     The staging folder is made, test-written and removed again: the report itself is
-    staged afresh at the end (report.write_report), and an interrupted run leaves nothing.
+    staged afresh at the end (run_report.write_report), and an interrupted run leaves nothing.
     """
-    from femcheck.report import stage_report_folder
+    from femcheck.run_report import stage_report_folder
 
     try:
         shutil.rmtree(stage_report_folder(folder))

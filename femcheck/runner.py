@@ -19,12 +19,12 @@ from typing import Callable
 
 import numpy as np
 
-from femcheck.admission import admit
-from femcheck.cache import ResultCache, norms_key, solve_key
 from contracts.problem import Problem, build_problem
 from contracts.solution import Solution, failed
-
-ORACLE = "reference"
+from femcheck.admission import admit
+from femcheck.cache import ResultCache, norms_key, solve_key
+from femcheck.check_records import counts_as_failure
+from femcheck.oracle import ORACLE
 
 
 @dataclass
@@ -39,6 +39,12 @@ class Selection:
     options: dict = field(default_factory=dict)
     params: dict = field(default_factory=dict)  # case parameters, applied to every case
     case_files: list[str] = field(default_factory=list)  # mesh-file case descriptions
+
+    def __post_init__(self) -> None:
+        # the same lists whatever sequence was given; case files as strings (they go into
+        # the specs a child process rebuilds its Problem from)
+        self.cases, self.adapters = list(self.cases), list(self.adapters)
+        self.case_files = [str(path) for path in self.case_files]
 
 
 @dataclass
@@ -60,15 +66,13 @@ class RunResult:
     runs: list[CaseLevel]
     rows: list[dict]
     convergence: list[dict]
-    checks: list  # contracts.checks.CheckResult
+    checks: list[dict]  # records of femcheck.check_records
     environment: dict
     duration: float
 
     @property
     def failures(self) -> list[dict]:
         """The checks that fail the run (a missing baseline is reported, not a failure)."""
-        from femcheck.verdict import counts_as_failure
-
         return [check for check in self.checks if counts_as_failure(check)]
 
 
@@ -79,7 +83,8 @@ def problem_spec(case: str, level: int, params: dict) -> dict:
 
 def file_spec(path: str) -> dict:
     """How a child process rebuilds a Problem loaded from a mesh-file description."""
-    return {"factory": "cases.mesh_file:load_case", "args": [str(Path(path).resolve())], "kwargs": {}}
+    return {"factory": "cases.mesh_file:load_case", "args": [str(Path(path).resolve())],
+            "kwargs": {}}
 
 
 def planned_runs(selection: Selection) -> list[tuple[str, int, dict]]:
@@ -90,8 +95,8 @@ def planned_runs(selection: Selection) -> list[tuple[str, int, dict]]:
     for case in selection.cases:
         levels = selection.levels if selection.levels is not None else cases.CASES[case].levels
         planned += [(case, level, problem_spec(case, level, selection.params)) for level in levels]
-    planned += [(label, 0, file_spec(path))
-                for label, path in zip(case_file_labels(selection.case_files), selection.case_files)]
+    labels = case_file_labels(selection.case_files)
+    planned += [(label, 0, file_spec(path)) for label, path in zip(labels, selection.case_files)]
     return planned
 
 
@@ -128,9 +133,8 @@ def solve_all(
             problem = build_problem(spec)
         except Exception as error:  # a bad case is a recorded failure of every adapter
             reason = f"building the problem failed: {type(error).__name__}: {error}"
-            runs.append(
-                CaseLevel(case, level, None, {a: failed(a, case, level, reason) for a in selection.adapters}, reason)
-            )
+            failures = {a: failed(a, case, level, reason) for a in selection.adapters}
+            runs.append(CaseLevel(case, level, None, failures, reason))
             for name in selection.adapters:
                 progress(f"{label} · {name}: failed ({reason})")
             continue
@@ -139,32 +143,33 @@ def solve_all(
             solution = _solve_one(name, problem, spec, selection, cache, get_adapter, run_isolated)
             solutions[name] = solution
             cached = " (cached)" if solution.extra.get("cached") else ""
-            progress(f"{label} · {name}: {solution.status}{cached} {solution.reason[:100]}".rstrip())
+            message = f"{label} · {name}: {solution.status}{cached} {solution.reason[:100]}"
+            progress(message.rstrip())
         runs.append(CaseLevel(case, level, problem, solutions))
     return runs
 
 
 def _solve_one(name, problem, spec, selection, cache, get_adapter, run_isolated) -> Solution:
     from adapters.isolation import AdapterCallFailed
+    from adapters.skips import skip_reason
 
     case, level = problem.name, problem.level
     try:
         adapter = get_adapter(name)
-        available, why = adapter.available()
-        if not available:
-            return failed(name, case, level, why, status="skipped")
-        capable, why = adapter.can_solve(problem)
-        if not capable:
-            return failed(name, case, level, why, status="skipped")
+        skip = skip_reason(adapter, problem)
+        if skip is not None:
+            return failed(name, case, level, skip, status="skipped")
         n_ranks = selection.n_ranks if "mpi" in adapter.capabilities else 1
         options = selection.options.get(name, {})
         key = solve_key(name, problem, options, n_ranks, adapter.framework_versions())
         hit = cache.get(key, problem)
-        if hit is not None and admit(hit, problem, name).ok:  # an entry that fails admission is a miss
+        # an entry that fails admission is a miss
+        if hit is not None and admit(hit, problem, name).ok:
             hit.extra.update(cached=True, cache_key=key)
             return hit
         started = time.perf_counter()
-        solution = admit(run_isolated(name, spec, options, timeout=selection.timeout, n_ranks=n_ranks), problem, name)
+        fresh = run_isolated(name, spec, options, timeout=selection.timeout, n_ranks=n_ranks)
+        solution = admit(fresh, problem, name)
         solution.timings.setdefault("wall", time.perf_counter() - started)
         cache.put(key, solution, problem)
         solution.extra["cache_key"] = key
@@ -172,7 +177,8 @@ def _solve_one(name, problem, spec, selection, cache, get_adapter, run_isolated)
     except AdapterCallFailed as error:  # a user's adapter that hung or raised outside solve()
         return failed(name, case, level, str(error), status=error.status)
     except Exception as error:  # the harness must outlive any one adapter
-        return failed(name, case, level, f"harness error: {type(error).__name__}: {error}\n{traceback.format_exc(limit=3)}")
+        return failed(name, case, level, f"harness error: {type(error).__name__}: {error}\n"
+                                         f"{traceback.format_exc(limit=3)}")
 
 
 def analyse_run(run: CaseLevel, cache: ResultCache | None = None) -> list[dict]:
@@ -222,7 +228,8 @@ def analyse_run(run: CaseLevel, cache: ResultCache | None = None) -> list[dict]:
         for probe_name, probe in problem.probes.items():
             row[f"probe:{probe_name}"] = float(u[probe.node, probe.component])
             if problem.exact is not None:
-                exact_value = problem.exact.displacement(problem.mesh.points[[probe.node]])[0, probe.component]
+                exact = problem.exact.displacement(problem.mesh.points[[probe.node]])
+                exact_value = exact[0, probe.component]
                 row[f"probe:{probe_name}:exact"] = float(exact_value)
     return rows
 

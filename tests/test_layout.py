@@ -146,9 +146,10 @@ def _upper(name: str) -> bool:
 
 def test_the_graph_reader_sees_known_edges(graph):
     """Guards the reader itself: edges that certainly exist must be found."""
-    assert "femcheck.verdict" in graph["femcheck.runner"]
+    assert "femcheck.check_records" in graph["femcheck.runner"]
     assert "femcheck.stress.studies" in graph["femcheck.stress"]  # a relative import
     assert "femcheck.roundoff" in graph["femcheck.verdict"]  # a lazy import
+    assert "femcheck.oracle" in graph["femcheck.verdict"]
     # "from reference import simplex" imports the submodule, not the package's __init__
     assert "reference.simplex" in graph["reference.triangle"]
     assert "reference" not in graph["reference.triangle"]
@@ -156,9 +157,9 @@ def test_the_graph_reader_sees_known_edges(graph):
 
 def test_the_graph_reader_gives_the_line_of_an_import(lines):
     """A failure message must point at the import: its line must hold it."""
-    path = ROOT / "femcheck" / "runner.py"
-    line = path.read_text().splitlines()[lines["femcheck.runner"]["femcheck.verdict"] - 1]
-    assert "verdict" in line, line
+    path = ROOT / "femcheck" / "verdict.py"
+    line = path.read_text().splitlines()[lines["femcheck.verdict"]["femcheck.oracle"] - 1]
+    assert "oracle" in line, line
 
 
 def test_contracts_imports_nothing_else_of_the_project(lines):
@@ -216,6 +217,13 @@ def test_the_cycle_finder_finds_a_planted_cycle():
     planted = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
     assert import_cycles(planted) == [["a", "b", "c"]]
     assert import_cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_the_runner_and_the_verdict_are_in_no_cycle(graph):
+    """verdict used to import ORACLE from runner, runner counts_as_failure from verdict."""
+    assert "femcheck.verdict" not in graph["femcheck.runner"]
+    in_cycles = {name for group in import_cycles(graph) for name in group}
+    assert not in_cycles & {"femcheck.runner", "femcheck.verdict", "femcheck.run_report"}
 
 
 def test_no_module_imports_the_command_line(graph):

@@ -22,6 +22,7 @@ from adapters.mesh_maps import locate_facets
 from contracts.problem import build_problem
 from femcheck.cli import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, main
 from femcheck.harness import run_suite
+from femcheck.runner import Selection
 
 ROUND_OFF = 1e-10  # same mesh, same forms, direct solves: only round-off differs
 
@@ -94,7 +95,7 @@ def test_a_baseline_folder_that_is_a_file_is_a_usage_error(tmp_path, a_file, whe
 
 
 def test_a_report_that_fails_half_way_leaves_no_half_written_folder(tmp_path, monkeypatch):
-    import femcheck.report
+    import femcheck.run_report
 
     report = tmp_path / "report"
     assert main(_argv(tmp_path)) == EXIT_PASS
@@ -103,7 +104,7 @@ def test_a_report_that_fails_half_way_leaves_no_half_written_folder(tmp_path, mo
     def broken_junit(result, path):
         raise OSError(28, "No space left on device", str(path))
 
-    monkeypatch.setattr(femcheck.report, "write_junit", broken_junit)
+    monkeypatch.setattr(femcheck.run_report, "write_junit", broken_junit)
     with pytest.raises(OSError, match="No space left"):
         main(_argv(tmp_path, report=tmp_path / "second"))
     assert not (tmp_path / "second").exists()  # not a folder without index or junit
@@ -292,9 +293,8 @@ def test_a_user_adapter_that_cannot_be_imported_is_tried_once_per_run(tmp_path, 
     (tmp_path / "slow.py").write_text(
         f"import time\nopen({str(imports)!r}, 'a').write('imported\\n')\ntime.sleep(600)\n")
     monkeypatch.chdir(tmp_path)
-    result, _ = run_suite(case_names=["square"], levels=[0, 1, 2],
-                          adapter_names=["reference", "slow:MyFem"], timeout=2,
-                          report_dir=tmp_path / "report", cache_dir=tmp_path / "cache",
+    selection = Selection(["square"], ["reference", "slow:MyFem"], levels=[0, 1, 2], timeout=2)
+    result, _ = run_suite(selection, report_dir=tmp_path / "report", cache_dir=tmp_path / "cache",
                           baseline_dir=tmp_path / "baselines", quiet=True)
     assert imports.read_text().split() == ["imported"]
     slow = [row for row in result.rows if row["adapter"] == "slow:MyFem"]

@@ -20,12 +20,12 @@ from femcheck.measures import NORMS, PHASES
 
 from .selection import BenchSelection
 
-
 #: the columns a scaling exponent is fitted for
 SCALED = tuple(f"time_{phase}" for phase in PHASES) + ("time_compute", "time_wall")
 
 
-def measure(selection: BenchSelection, progress=lambda message: None) -> tuple[pd.DataFrame, pd.DataFrame]:
+def measure(selection: BenchSelection, progress=lambda message: None
+            ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """(one row per run, one row per case × level × adapter × solver with medians and errors).
 
     The error norms are computed once all runs are done: their quadrature arrays would raise this
@@ -33,10 +33,9 @@ def measure(selection: BenchSelection, progress=lambda message: None) -> tuple[p
     ``harness_peak_mb``).
     """
     from adapters import get_adapter
-
     from contracts.problem import build_problem
-    from femcheck.runner import problem_spec
     from contracts.solution import failed
+    from femcheck.runner import problem_spec
 
     raw, results, pending = [], [], []
     for case in selection.cases:
@@ -54,8 +53,10 @@ def measure(selection: BenchSelection, progress=lambda message: None) -> tuple[p
                     else:
                         skip = _skip_reason(get_adapter, name, solver, problem)
                         runs = ([failed(name, case, level, skip, status="skipped")] if skip
-                                else _repeat(name, spec, solver, selection, get_adapter(name), label, progress))
-                    rows = [_run_row(case, level, problem, name, solver, k, s) for k, s in enumerate(runs)]
+                                else _repeat(name, spec, solver, selection, get_adapter(name),
+                                             label, progress))
+                    rows = [_run_row(case, level, problem, name, solver, k, s)
+                            for k, s in enumerate(runs)]
                     raw += rows
                     results.append(_result_row(rows))
                     pending.append((results[-1], problem, [s.displacement for s in runs
@@ -73,13 +74,13 @@ def _skip_reason(get_adapter, name: str, solver: str, problem) -> str:
         adapter = get_adapter(name)
     except Exception as error:
         return f"adapter {name!r} not loadable: {type(error).__name__}: {error}"
-    available, why = adapter.available()
-    if not available:
-        return why
-    capable, why = adapter.can_solve(problem)
-    if not capable:
-        return why
-    if solver not in ("direct", "iterative") and solver not in adapter.direct_solvers + adapter.iterative_solvers:
+    from adapters.skips import skip_reason
+
+    skip = skip_reason(adapter, problem)
+    if skip is not None:
+        return skip
+    known = ("direct", "iterative", *adapter.direct_solvers, *adapter.iterative_solvers)
+    if solver not in known:
         return f"{name} has no solver {solver!r}"
     return ""
 
@@ -90,7 +91,8 @@ def _repeat(name, spec, solver, selection: BenchSelection, adapter, label, progr
     n_ranks = selection.n_ranks if "mpi" in adapter.capabilities else 1
     runs = []
     for k in range(selection.repeats):
-        solution = run_isolated(name, spec, {"solver": solver}, timeout=selection.timeout, n_ranks=n_ranks)
+        solution = run_isolated(name, spec, {"solver": solver}, timeout=selection.timeout,
+                                n_ranks=n_ranks)
         runs.append(solution)
         progress(f"{label} run {k + 1}/{selection.repeats}: {solution.status} "
                  f"{solution.timings.get('wall', math.nan):.2f} s {solution.reason[:100]}".rstrip())
@@ -131,10 +133,12 @@ def _result_row(rows: list[dict]) -> dict:
     """Medians over the successful repeats (the errors are added by ``measure``)."""
     ok = [row for row in rows if row["status"] == "ok"]
     first = ok[0] if ok else rows[0]
-    row = {key: first[key] for key in ("case", "level", "n_dofs", "adapter", "solver", "solver_name", "n_ranks")}
+    keys = ("case", "level", "n_dofs", "adapter", "solver", "solver_name", "n_ranks")
+    row = {key: first[key] for key in keys}
     row["status"] = "ok" if ok else first["status"]
     row["repeats_ok"] = f"{len(ok)}/{len(rows)}"
-    row["reason"] = "; ".join(sorted({r["reason"] for r in rows if r["status"] != "ok" and r["reason"]}))
+    reasons = {r["reason"] for r in rows if r["status"] != "ok" and r["reason"]}
+    row["reason"] = "; ".join(sorted(reasons))
     if not ok:
         return row
     for column in SCALED + ("iterations", "peak_memory_mb", "harness_peak_mb"):
@@ -163,7 +167,8 @@ def _errors(problem, displacements: list[np.ndarray]) -> dict:
     errors = {}
     for norm in NORMS:
         errors[f"{norm}_error"] = norms[norm]
-        errors[f"{norm}_relative_error"] = norms[norm] / norms[f"{norm}_exact"] if norms[f"{norm}_exact"] else math.nan
+        exact = norms[f"{norm}_exact"]
+        errors[f"{norm}_relative_error"] = norms[norm] / exact if exact else math.nan
     scale = float(np.max(np.abs(displacements[0]))) or 1.0
     # the repeats solve the identical system: any spread is a non-deterministic solver
     errors["repeat_difference"] = max((float(np.max(np.abs(u - displacements[0]))) / scale
