@@ -55,7 +55,8 @@ def check_node_coordinates(adapter: str, framework_points: np.ndarray, problem: 
     if len(wrong):
         node = int(wrong[0])
         raise ValueError(f"{adapter}: node order mismatch: framework node {node} is at "
-                         f"{framework_points[node].tolist()}, Problem node {node} at {points[node].tolist()}")
+                         f"{framework_points[node].tolist()}, "
+                         f"Problem node {node} at {points[node].tolist()}")
 
 
 def condense(K: sp.spmatrix, f: np.ndarray, constraints: Constraints

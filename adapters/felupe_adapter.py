@@ -7,8 +7,9 @@ LinearElasticPlaneStress; the thickness scales K and the loads. Body forces are 
 integral forms of the interpolated P1 field, on a region whose rule is exact for P1×P1
 (see LOAD_QUADRATURE_ORDER: FElupe's own order-2 rule for tetrahedra is not). FElupe has
 no boundary regions for simplices, so tractions are the exact nodal loads of a P1 field
-on each facet (facet mass matrix, hand-written here). FElupe has no linear solver of its own (its ``solve`` calls scipy): direct is SuperLU on FElupe's K,
-iterative CG + pyamg smoothed aggregation on FElupe's K, both named so.
+on each facet (facet mass matrix, hand-written here). FElupe has no linear solver of its
+own (its ``solve`` calls scipy): direct is SuperLU on FElupe's K, iterative CG + pyamg
+smoothed aggregation on FElupe's K, both named so.
 """
 
 from __future__ import annotations
@@ -18,12 +19,12 @@ import time
 import numpy as np
 
 from contracts.problem import Problem, nodal_field
+from contracts.rigid_modes import rigid_body_modes
 from contracts.solution import Solution
 
 from .assembled import check_node_coordinates, condense, dirichlet_dofs, linear_solution
 from .base import Adapter, distribution_version, module_available
 from .material import thickness
-from .mesh_maps import rigid_body_modes
 from .skfem_adapter import node_blocks, solve_cg_amg, solve_direct
 
 #: Rules for the P1 × P1 (degree 2) load integrals, per dimension. Triangles: FElupe's
@@ -82,7 +83,8 @@ def body_force_vector(problem: Problem, mesh, h: float) -> np.ndarray:
     import felupe
 
     exact = region(mesh, problem.dim, LOAD_QUADRATURE_ORDER[problem.dim])
-    total = sum(nodal_field(b.values, problem.mesh.n_nodes, problem.dim) for b in problem.body_forces)
+    total = sum(nodal_field(b.values, problem.mesh.n_nodes, problem.dim)
+                for b in problem.body_forces)
     load = felupe.FieldContainer([felupe.Field(exact, dim=problem.dim, values=total)])
     test = felupe.FieldContainer([felupe.Field(exact, dim=problem.dim)])
     form = felupe.IntegralForm(fun=[h * load[0].interpolate()], v=test, dV=exact.dV, grad_v=[False])
@@ -138,7 +140,8 @@ class FelupeAdapter(Adapter):
 
         start = time.perf_counter()
         h = thickness(problem.material, problem.dim)
-        K = (h * felupe.SolidBody(material_law(problem, options.get("plane")), field).assemble.matrix()).tocsr()
+        body = felupe.SolidBody(material_law(problem, options.get("plane")), field)
+        K = (h * body.assemble.matrix()).tocsr()
         f = traction_vector(problem, h)
         if problem.body_forces:
             f += body_force_vector(problem, mesh, h)
@@ -154,7 +157,8 @@ class FelupeAdapter(Adapter):
             u_free, info = solve_direct(A, b)
         else:
             u_free, info = solve_cg_amg(A, b, rigid_body_modes(problem.mesh.points)[free],
-                                        float(options.get("rtol", 1e-10)), int(options.get("maxiter", 2000)),
+                                        float(options.get("rtol", 1e-10)),
+                                        int(options.get("maxiter", 2000)),
                                         blocksize=node_blocks(free, problem.dim))
         info.name = solver
         timings["solve"] = time.perf_counter() - start
@@ -163,6 +167,7 @@ class FelupeAdapter(Adapter):
         u = constraints.values.copy()
         u[free] = u_free
         versions = {d: distribution_version(d) for d in self.distributions}
-        solution = linear_solution(self.name, problem, K, f, u, constraints, dof_of_node, info, versions, timings)
+        solution = linear_solution(self.name, problem, K, f, u, constraints, dof_of_node, info,
+                                   versions, timings)
         timings["postprocess"] = time.perf_counter() - start
         return solution

@@ -58,7 +58,8 @@ def netgen_mesh(problem: Problem, regions: dict[str, str]):
     mesh = meshing.Mesh(dim=dim)
     mesh.AddPoints(padded)
     domain = mesh.AddRegion("domain", dim=dim)
-    mesh.AddElements(dim=dim, index=domain, data=np.ascontiguousarray(problem.mesh.cells, np.int32), base=0)
+    cells = np.ascontiguousarray(problem.mesh.cells, np.int32)
+    mesh.AddElements(dim=dim, index=domain, data=cells, base=0)
     for group, region in regions.items():
         index = mesh.AddRegion(region, dim=dim - 1)
         facets = np.ascontiguousarray(problem.mesh.boundaries[group], np.int32)
@@ -90,7 +91,8 @@ def dof_map(problem: Problem, mesh, space) -> np.ndarray:
     for node in range(n):
         dofs = tuple(space.GetDofNrs(ngsolve.NodeId(ngsolve.VERTEX, node)))
         if dofs != tuple(dof_of_node[node]):
-            raise ValueError(f"ngsolve: node {node} has dofs {dofs}, expected {tuple(dof_of_node[node])}")
+            raise ValueError(f"ngsolve: node {node} has dofs {dofs}, "
+                             f"expected {tuple(dof_of_node[node])}")
     return dof_of_node
 
 
@@ -100,7 +102,8 @@ def check_free_dofs(space, constraints: Constraints) -> None:
     constrained = np.flatnonzero(~free)
     if not np.array_equal(constrained, constraints.dofs):
         differing = np.setxor1d(constrained, constraints.dofs)
-        raise ValueError(f"ngsolve: Dirichlet dofs differ from the Problem's, first at dof {differing[0]}")
+        raise ValueError(f"ngsolve: Dirichlet dofs differ from the Problem's, "
+                         f"first at dof {differing[0]}")
 
 
 def p1_field(space, values: np.ndarray, problem: Problem, dof_of_node: np.ndarray):
@@ -146,7 +149,8 @@ class NgsolveAdapter(Adapter):
         constraints = dirichlet_dofs(problem, dof_of_node, space.ndof)
         check_free_dofs(space, constraints)
         solver = self.choose_solver(options, problem.n_dofs, problem.dim)
-        preconditioner = ngsolve.Preconditioner(form, "local") if solver in self.iterative_solvers else None
+        iterative = solver in self.iterative_solvers
+        preconditioner = ngsolve.Preconditioner(form, "local") if iterative else None
         form.Assemble()
         K = sp.csr_matrix(form.mat.CSR())
         timings["assembly"] = time.perf_counter() - start
@@ -164,13 +168,16 @@ class NgsolveAdapter(Adapter):
             info = SolverInfo(name=solver, residual=relative_residual(A, b, du[free]))
         else:
             du, info = self.cg(form, preconditioner, rhs, correction, A, b, free,
-                               float(options.get("rtol", 1e-10)), int(options.get("maxiter", 20000)))
+                               float(options.get("rtol", 1e-10)),
+                               int(options.get("maxiter", 20000)))
         timings["solve"] = time.perf_counter() - start
 
         start = time.perf_counter()
         u = constraints.values + du
-        versions = {"ngsolve": ngsolve.__version__, **{d: distribution_version(d) for d in ("numpy", "scipy")}}
-        solution = linear_solution(self.name, problem, K, f, u, constraints, dof_of_node, info, versions, timings)
+        versions = {"ngsolve": ngsolve.__version__,
+                    **{d: distribution_version(d) for d in ("numpy", "scipy")}}
+        solution = linear_solution(self.name, problem, K, f, u, constraints, dof_of_node, info,
+                                   versions, timings)
         timings["postprocess"] = time.perf_counter() - start
         return solution
 
@@ -183,7 +190,10 @@ class NgsolveAdapter(Adapter):
         lam, mu = lame_parameters(problem.material, problem.dim, plane)
         h = thickness(problem.material, problem.dim)
         u, v = space.TnT()
-        strain = lambda w: Sym(Grad(w))
+
+        def strain(w):
+            return Sym(Grad(w))
+
         form = ngsolve.BilinearForm(space, symmetric=False)  # full storage: K leaves as CSR
         form += h * (2 * mu * InnerProduct(strain(u), strain(v)) + lam * div(u) * div(v)) * dx
 
@@ -212,7 +222,8 @@ class NgsolveAdapter(Adapter):
 
         iterations, call_tol, residual = 0, rtol, np.inf
         for attempt in range(CG_RESTARTS):
-            cg = CGSolver(form.mat, preconditioner.mat, tol=call_tol, maxiter=maxiter, printrates=False)
+            cg = CGSolver(form.mat, preconditioner.mat, tol=call_tol, maxiter=maxiter,
+                          printrates=False)
             cg.Solve(rhs=rhs, sol=correction, initialize=attempt == 0)
             iterations += cg.iterations
             du = correction.FV().NumPy().copy()

@@ -46,7 +46,8 @@ def nutils_topology(problem: Problem, groups: dict[str, str]):
     candidates = faces.reshape(-1, dim)
     btags = {}
     for group, tag in groups.items():
-        found = locate_facets(candidates, problem.mesh.boundaries[group], problem.mesh.n_nodes, group)
+        found = locate_facets(candidates, problem.mesh.boundaries[group], problem.mesh.n_nodes,
+                              group)
         btags[tag] = np.column_stack(np.divmod(found, dim + 1))
     return mesh.simplex(nodes, nodes, np.asarray(problem.mesh.points, float), {}, btags, {})
 
@@ -71,7 +72,8 @@ def check_basis_order(problem: Problem, topology, geometry, basis) -> None:
     if len(wrong):
         node = nodes[tuple(wrong[0])]
         raise ValueError(f"nutils: node order mismatch: Problem node {node} is at "
-                         f"{problem.mesh.points[node].tolist()}, Nutils puts it at {vertices[tuple(wrong[0])].tolist()}")
+                         f"{problem.mesh.points[node].tolist()}, "
+                         f"Nutils puts it at {vertices[tuple(wrong[0])].tolist()}")
 
 
 class NutilsAdapter(Adapter):
@@ -106,12 +108,17 @@ class NutilsAdapter(Adapter):
         argument = function.Argument("u", (n * dim,))
         u = basis @ np.reshape(argument, (n, dim))
         h = thickness(problem.material, dim)
-        nodal = lambda values: basis @ nodal_field(values, n, dim)  # a P1 field
+
+        def nodal(values):  # a P1 field
+            return basis @ nodal_field(values, n, dim)
+
         K = self.stiffness(problem, u, geometry, topology, h, options.get("plane"))
-        loads = [topology.integral(h * (nodal(b.values) @ u) * function.J(geometry), degree=LOAD_DEGREE)
+        loads = [topology.integral(h * (nodal(b.values) @ u) * function.J(geometry),
+                                   degree=LOAD_DEGREE)
                  for b in problem.body_forces]
         loads += [topology.boundary[groups[t.boundary]].integral(
-            h * (nodal(t.values) @ u) * function.J(geometry), degree=LOAD_DEGREE) for t in problem.tractions]
+            h * (nodal(t.values) @ u) * function.J(geometry), degree=LOAD_DEGREE)
+            for t in problem.tractions]
         f = np.zeros(n * dim)
         if loads:
             f += function.derivative(functools.reduce(operator.add, loads), "u").eval()
@@ -134,8 +141,10 @@ class NutilsAdapter(Adapter):
                                             int(options.get("maxiter", 20000)))
         timings["solve"] = time.perf_counter() - start
         if solution_vector is None:  # no iterate comes back from a failed Nutils solve
-            return Solution(adapter=self.name, case=problem.name, level=problem.level, status="failed",
-                            reason=f"{info.name} did not reach rtol {info.rtol} in {info.iterations} iterations",
+            return Solution(adapter=self.name, case=problem.name, level=problem.level,
+                            status="failed",
+                            reason=f"{info.name} did not reach rtol {info.rtol} "
+                                   f"in {info.iterations} iterations",
                             solver=info, n_dofs=problem.n_dofs, timings=timings)
         info.residual = relative_residual(A, b, solution_vector[free])
 
@@ -155,7 +164,8 @@ class NutilsAdapter(Adapter):
         gradient = function.grad(u, geometry)
         strain = 0.5 * (gradient + np.transpose(gradient))
         stress = lam * np.trace(strain) * np.eye(problem.dim) + 2 * mu * strain
-        energy = topology.integral(0.5 * h * np.sum(stress * strain) * function.J(geometry), degree=2)
+        density = 0.5 * h * np.sum(stress * strain)
+        energy = topology.integral(density * function.J(geometry), degree=2)
         matrix = function.derivative(function.derivative(energy, "u"), "u").eval(legacy=True)
         return {"nutils": matrix, "scipy": sp.csr_matrix(matrix.export("csr"))}
 

@@ -68,7 +68,8 @@ def renumbered_keeps_displacements(adapter_name: str, key: str) -> None:
     renumbered, new_of_old = permuted(problem_named(key), seed=3)
     solution = solve_or_skip(adapter_name, renumbered, {"solver": "direct"})
     scale = np.abs(original.displacement).max()
-    assert np.abs(solution.displacement[new_of_old] - original.displacement).max() <= ROUND_OFF * scale
+    difference = solution.displacement[new_of_old] - original.displacement
+    assert np.abs(difference).max() <= ROUND_OFF * scale
 
 
 def isolated_equals_reference(adapter_name: str) -> None:
@@ -79,7 +80,8 @@ def isolated_equals_reference(adapter_name: str) -> None:
     assert solution.status == "ok", solution.reason
     from tests.adapter_problems import build
 
-    reference = get_adapter("reference").solve(build("box", 0, n=3, prescribed_shift=0.02, permute=5),
+    problem = build("box", 0, n=3, prescribed_shift=0.02, permute=5)
+    reference = get_adapter("reference").solve(problem,
                                                 {"solver": "direct", "dirichlet": "elimination"})
     assert_agrees(solution, reference)
 
@@ -94,8 +96,9 @@ def with_nodes_swapped(problem, first: int = 1, second: int = 2):
     new_of_old = np.arange(problem.mesh.n_nodes)
     new_of_old[[first, second]] = [second, first]
     mesh = problem.mesh
+    boundaries = {k: new_of_old[f] for k, f in mesh.boundaries.items()}
     return replace(problem, mesh=Mesh(mesh.points[new_of_old], new_of_old[mesh.cells],
-                                      {k: new_of_old[f] for k, f in mesh.boundaries.items()}, mesh.diagonal))
+                                      boundaries, mesh.diagonal))
 
 
 def node_mismatch_rejected(adapter_name: str, monkeypatch, module, builder: str) -> None:
@@ -138,8 +141,8 @@ class FrameworkAdapterChecks:
     def test_swapped_mesh_nodes_are_an_error_naming_the_node(self, monkeypatch):
         import importlib
 
-        node_mismatch_rejected(self.adapter_name, monkeypatch, importlib.import_module(self.mesh_module),
-                               self.mesh_builder)
+        node_mismatch_rejected(self.adapter_name, monkeypatch,
+                               importlib.import_module(self.mesh_module), self.mesh_builder)
 
     def test_isolated_run_equals_reference(self):
         isolated_equals_reference(self.adapter_name)

@@ -42,9 +42,10 @@ def test_traction_loads_sum_to_the_total_force():
 
     problem = checks.problem_named("plate-stress")
     loads = felupe_adapter.traction_vector(problem, 1.0).reshape(-1, 2)
-    t = problem.tractions[0].values  # 0.3 + 0.1 y, -1 + 0.5 y² on x = 2, 0 ≤ y ≤ 1
+    # the traction: 0.3 + 0.1 y, -1 + 0.5 y² on x = 2, 0 ≤ y ≤ 1
     y = problem.mesh.points[:, 1]
     assert np.isclose(loads[:, 0].sum(), 0.35, rtol=1e-14, atol=0)  # ∫ 0.3 + 0.1 y dy
-    assert np.isclose((loads[:, 0] * y).sum(), 0.15 + 0.1 / 3, rtol=1e-14, atol=0)  # ∫ y (0.3 + 0.1 y)
+    # ∫ y (0.3 + 0.1 y)
+    assert np.isclose((loads[:, 0] * y).sum(), 0.15 + 0.1 / 3, rtol=1e-14, atol=0)
     assert np.all(loads[np.abs(problem.mesh.points[:, 0] - 2.0) > 0] == 0)
 

@@ -24,7 +24,8 @@ def test_dirichlet_regions_must_match_the_problem():
 
     problem = checks.problem_named("plate-strain")
     regions = ngsolve_adapter.region_names(problem)
-    space = ngsolve_adapter.vector_space(problem, ngsolve_adapter.netgen_mesh(problem, regions), regions)
+    mesh = ngsolve_adapter.netgen_mesh(problem, regions)
+    space = ngsolve_adapter.vector_space(problem, mesh, regions)
     dofs = np.flatnonzero(~np.array(list(space.FreeDofs()), dtype=bool))
     with pytest.raises(ValueError, match="Dirichlet dofs differ from the Problem's, first at dof"):
         ngsolve_adapter.check_free_dofs(space, Constraints(dofs[1:], np.zeros(space.ndof)))

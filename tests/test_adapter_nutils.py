@@ -33,7 +33,8 @@ def test_a_facet_that_is_not_a_mesh_facet_is_an_error_naming_the_group():
     problem = checks.problem_named("plate-stress")
     boundaries = {**problem.mesh.boundaries, "right": np.array([[0, 6]])}
     broken = replace(problem, mesh=Mesh(problem.mesh.points, problem.mesh.cells, boundaries))
-    with pytest.raises(ValueError, match=r"boundary group 'right': facet with nodes \[0, 6\] is not a mesh facet"):
+    with pytest.raises(ValueError, match=r"boundary group 'right': facet with nodes \[0, 6\] "
+                                         r"is not a mesh facet"):
         nutils_adapter.nutils_topology(broken, {"right": "group0"})
 
 
@@ -57,4 +58,5 @@ def test_a_moved_vertex_is_an_error_naming_the_node():
     moved = replace(problem, mesh=Mesh(points, problem.mesh.cells, problem.mesh.boundaries))
     topology, geometry = nutils_adapter.nutils_topology(moved, {})
     with pytest.raises(ValueError, match=r"node order mismatch: Problem node 3 is at"):
-        nutils_adapter.check_basis_order(problem, topology, geometry, topology.basis("std", degree=1))
+        basis = topology.basis("std", degree=1)
+        nutils_adapter.check_basis_order(problem, topology, geometry, basis)

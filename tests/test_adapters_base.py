@@ -28,7 +28,8 @@ def test_registry_names_and_unknown_name_lists_valid_ones():
 
 
 def test_importing_adapters_imports_no_framework():
-    frameworks = ("dolfinx", "skfem", "petsc4py", "reference", "ngsolve", "netgen", "felupe", "nutils")
+    frameworks = ("dolfinx", "skfem", "petsc4py", "reference", "ngsolve", "netgen", "felupe",
+                  "nutils")
     code = f"import sys, adapters; print(sorted(m for m in {frameworks!r} if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True,
                          check=True)

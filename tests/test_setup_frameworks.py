@@ -31,7 +31,10 @@ Conf libhyphen0 (2.8.8-7 Debian:12.15/oldstable [amd64])
 
 
 def run_setup_functions(tmp_path: Path, lines: str, commands: str, environment: dict | None = None):
-    """Source scripts/setup, point it at ``tmp_path``, run ``commands``; (status, output, pip calls)."""
+    """Source scripts/setup, point it at ``tmp_path``, run ``commands``.
+
+    Returns (status, output, pip calls).
+    """
     (tmp_path / "frameworks.txt").write_text(lines)
     (tmp_path / "constraints.txt").write_text("numpy==1.24.2\nscipy==1.10.1\n")
     python = tmp_path / "python"
@@ -44,9 +47,11 @@ constraints={tmp_path}/constraints.txt stamp_dir={tmp_path}
 {commands}
 """
     env = {"PATH": "/usr/bin:/bin", **(environment or {})}
-    child = subprocess.run(["bash", "-c", script], capture_output=True, text=True, env=env, timeout=60)
+    child = subprocess.run(["bash", "-c", script], capture_output=True, text=True, env=env,
+                           timeout=60)
     log = tmp_path / "calls.log"
-    calls = [line for line in (log.read_text().splitlines() if log.exists() else []) if " pip install " in f" {line}"]
+    logged = log.read_text().splitlines() if log.exists() else []
+    calls = [line for line in logged if " pip install " in f" {line}"]
     return child.returncode, child.stdout + child.stderr, calls
 
 
@@ -84,7 +89,8 @@ def test_femcheck_frameworks_limits_the_installs(tmp_path, selection, installed)
                                                 {"FEMCHECK_FRAMEWORKS": selection})
     assert status == 0 and [c.split()[-1] for c in calls] == installed
     if "bogus" in selection:
-        assert "FEMCHECK_FRAMEWORKS names 'bogus', which" in output and "(known: good bad later)" in output
+        assert "FEMCHECK_FRAMEWORKS names 'bogus', which" in output
+        assert "(known: good bad later)" in output
 
 
 def test_an_unknown_install_method_is_named(tmp_path):
@@ -93,20 +99,25 @@ def test_an_unknown_install_method_is_named(tmp_path):
 
 
 FAKE_APT = """
-apt-get() {{ if [ "$2" = -s ]; then printf '%s' "$SIMULATION"; else echo "apt-get $*" >> {log}; fi; }}
+apt-get() {{
+    if [ "$2" = -s ]; then printf '%s' "$SIMULATION"; else echo "apt-get $*" >> {log}; fi
+}}
 dolfinx_dependencies() {{ printf 'libc6\\nlibpcre2-8-0\\nlibbrotli1\\n'; }}
 install_frameworks
 """
 
 
 def test_an_apt_install_upgrading_a_dolfinx_dependency_is_refused(tmp_path):
-    status, output, _ = run_setup_functions(tmp_path, "sfepy  apt  --no-install-recommends python3-sfepy\n",
+    line = "sfepy  apt  --no-install-recommends python3-sfepy\n"
+    status, output, _ = run_setup_functions(tmp_path, line,
                                             FAKE_APT.format(log=tmp_path / "apt.log"),
                                             {"SIMULATION": SFEPY_SIMULATION})
     assert status == 0
-    assert "refusing apt-get install --no-install-recommends python3-sfepy: it would upgrade or remove " \
+    assert "refusing apt-get install --no-install-recommends python3-sfepy: " \
+           "it would upgrade or remove " \
            "libbrotli1 libpcre2-8-0 which python3-dolfinx depends on" in output
-    assert not (tmp_path / "apt.log").exists() and not (tmp_path / ".femcheck-framework-sfepy").exists()
+    assert not (tmp_path / "apt.log").exists()
+    assert not (tmp_path / ".femcheck-framework-sfepy").exists()
 
 
 def test_an_apt_install_touching_nothing_of_dolfinx_goes_ahead(tmp_path):
@@ -115,12 +126,14 @@ def test_an_apt_install_touching_nothing_of_dolfinx_goes_ahead(tmp_path):
                                             FAKE_APT.format(log=tmp_path / "apt.log"),
                                             {"SIMULATION": harmless})
     assert status == 0, output
-    assert (tmp_path / "apt.log").read_text().split() == ["apt-get", "install", "-y", "-q", "python3-getfem"]
+    assert (tmp_path / "apt.log").read_text().split() == ["apt-get", "install", "-y", "-q",
+                                                          "python3-getfem"]
 
 
 def test_the_simulation_parser_finds_upgrades_and_removals():
     recorded = SFEPY_SIMULATION + "Remv python3-old [1.0]\n"
-    child = subprocess.run(["bash", "-c", f"source {ROOT}/scripts/setup; apt_upgrades_and_removals"],
+    script = f"source {ROOT}/scripts/setup; apt_upgrades_and_removals"
+    child = subprocess.run(["bash", "-c", script],
                            input=recorded, capture_output=True, text=True, timeout=60)
     assert child.stdout.split() == ["libbrotli1", "libpcre2-8-0", "python3-old"]
 
