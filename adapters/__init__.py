@@ -12,6 +12,7 @@ import importlib
 
 from .base import Adapter
 from .fenicsx.adapter import FenicsxAdapter
+from .mfem_adapter import MfemAdapter
 from .reference_adapter import ReferenceAdapter
 from .skfem_adapter import SkfemAdapter
 
@@ -19,6 +20,7 @@ ADAPTERS: dict[str, type[Adapter]] = {
     "reference": ReferenceAdapter,
     "skfem": SkfemAdapter,
     "fenicsx": FenicsxAdapter,
+    "mfem": MfemAdapter,
 }
 
 

@@ -1,0 +1,65 @@
+"""Checks every added framework adapter (mfem, getfem, kratos) is held to, by name.
+
+The test modules test_adapter_<framework>.py call these with their adapter's name; the
+tolerances are those of test_adapters_crosscheck (identical P1 discretisation and a direct
+solve leave only round-off: 1e-10, or ε·κ where the system is worse conditioned).
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from adapters import get_adapter
+from femcheck.problem import Problem
+
+from adapter_problems import permuted
+from test_adapters_crosscheck import ROUND_OFF, problem_named, reference_solution, solve_or_skip
+
+#: P1 contains linear fields: a direct solve of the small, well-conditioned patch systems
+#: reproduces the exact field to rounding (as test_reference_patch holds the oracle).
+PATCH_ROUND_OFF = 1e-12
+
+
+def skip_unless_available(adapter_name: str) -> None:
+    """Skip the calling module, with the import error, when the framework is not here."""
+    ok, reason = get_adapter(adapter_name).available()
+    if not ok:
+        pytest.skip(reason, allow_module_level=True)
+
+
+def check_patch_exact(adapter_name: str, key: str) -> None:
+    """The adapter's displacement equals the patch case's exact linear field at every node."""
+    problem = problem_named(key)
+    solution = solve_or_skip(adapter_name, problem, {"solver": "direct"})
+    exact = problem.exact.displacement(problem.mesh.points)
+    error = np.abs(solution.displacement - exact).max() / np.abs(exact).max()
+    assert error <= PATCH_ROUND_OFF, f"{adapter_name} on {key}: {error:.2e} from the exact linear field"
+
+
+def check_renumbered(adapter_name: str, key: str) -> None:
+    """Renumbering the Problem's nodes moves the displacements with them (node order mapped)."""
+    original = reference_solution(key)
+    renumbered, new_of_old = permuted(problem_named(key), seed=3)
+    solution = solve_or_skip(adapter_name, renumbered, {"solver": "direct"})
+    scale = np.abs(original.displacement).max()
+    assert np.abs(solution.displacement[new_of_old] - original.displacement).max() <= ROUND_OFF * scale
+
+
+def moved_node(problem: Problem, node: int) -> Problem:
+    """The same Problem with one node's coordinates shifted: a stand-in for a mesh whose
+    vertex ``node`` is not the Problem's node ``node``."""
+    from dataclasses import replace
+
+    points = problem.mesh.points.copy()
+    points[node] += 0.01
+    return replace(problem, mesh=replace(problem.mesh, points=points))
+
+
+def check_import_free(module: str) -> None:
+    """Importing ``adapters`` must not import the framework (each adapter imports it lazily)."""
+    code = f"import sys, adapters; sys.exit(1 if {module!r} in sys.modules else 0)"
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0, f"importing adapters imported {module}"
