@@ -12,6 +12,7 @@ import importlib
 
 from .base import Adapter
 from .fenicsx.adapter import FenicsxAdapter
+from .getfem_adapter import GetfemAdapter
 from .mfem_adapter import MfemAdapter
 from .reference_adapter import ReferenceAdapter
 from .skfem_adapter import SkfemAdapter
@@ -21,6 +22,7 @@ ADAPTERS: dict[str, type[Adapter]] = {
     "skfem": SkfemAdapter,
     "fenicsx": FenicsxAdapter,
     "mfem": MfemAdapter,
+    "getfem": GetfemAdapter,
 }
 
 

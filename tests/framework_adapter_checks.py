@@ -1,8 +1,9 @@
-"""Checks every added framework adapter (mfem, getfem, kratos) is held to, by name.
+"""The tests every added framework adapter (mfem, getfem, kratos) is held to.
 
-The test modules test_adapter_<framework>.py call these with their adapter's name; the
-tolerances are those of test_adapters_crosscheck (identical P1 discretisation and a direct
-solve leave only round-off: 1e-10, or ε·κ where the system is worse conditioned).
+Each test_adapter_<framework>.py subclasses ``FrameworkContract`` with its adapter's name
+(pytest collects the subclass' inherited tests). The tolerances are those of
+test_adapters_crosscheck: identical P1 discretisation and a direct solve leave only
+round-off (1e-10, or ε·κ where the system is worse conditioned).
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ from adapters import get_adapter
 from femcheck.problem import Problem
 
 from adapter_problems import permuted
-from test_adapters_crosscheck import ROUND_OFF, problem_named, reference_solution, solve_or_skip
+from test_adapters_crosscheck import (ROUND_OFF, check_direct, check_iterative, problem_keys, problem_named,
+                                      reference_solution, solve_or_skip)
 
 #: P1 contains linear fields: a direct solve of the small, well-conditioned patch systems
 #: reproduces the exact field to rounding (as test_reference_patch holds the oracle).
@@ -63,3 +65,29 @@ def check_import_free(module: str) -> None:
     """Importing ``adapters`` must not import the framework (each adapter imports it lazily)."""
     code = f"import sys, adapters; sys.exit(1 if {module!r} in sys.modules else 0)"
     assert subprocess.run([sys.executable, "-c", code]).returncode == 0, f"importing adapters imported {module}"
+
+
+class FrameworkContract:
+    """The oracle comparisons for one adapter: ``adapter`` (its name), ``module`` (its framework's)."""
+
+    adapter: str = ""
+    module: str = ""
+
+    @pytest.mark.parametrize("key", problem_keys())
+    def test_direct_solve_equals_reference(self, key):
+        check_direct(self.adapter, key)
+
+    @pytest.mark.parametrize("key", problem_keys())
+    def test_iterative_solve_within_rtol_bound(self, key):
+        check_iterative(self.adapter, key)
+
+    @pytest.mark.parametrize("key", ["patch2d@0", "patch3d@0"])
+    def test_patch_tests_are_exact(self, key):
+        check_patch_exact(self.adapter, key)
+
+    @pytest.mark.parametrize("key", ["plate-prescribed", "box-prescribed"])
+    def test_renumbered_nodes_keep_their_displacements(self, key):
+        check_renumbered(self.adapter, key)
+
+    def test_importing_adapters_imports_no_framework(self):
+        check_import_free(self.module)

@@ -5,32 +5,15 @@ from __future__ import annotations
 
 import pytest
 
-from framework_adapter_checks import (check_import_free, check_patch_exact, check_renumbered, moved_node,
-                                      skip_unless_available)
-from test_adapters_crosscheck import check_direct, check_iterative, problem_keys, problem_named
+from framework_adapter_checks import FrameworkContract, moved_node, skip_unless_available
+from test_adapters_crosscheck import problem_named
 
 ADAPTER = "mfem"
 skip_unless_available(ADAPTER)
 
 
-@pytest.mark.parametrize("key", problem_keys())
-def test_direct_solve_equals_reference(key):
-    check_direct(ADAPTER, key)
-
-
-@pytest.mark.parametrize("key", problem_keys())
-def test_iterative_solve_within_rtol_bound(key):
-    check_iterative(ADAPTER, key)
-
-
-@pytest.mark.parametrize("key", ["patch2d@0", "patch3d@0"])
-def test_patch_tests_are_exact(key):
-    check_patch_exact(ADAPTER, key)
-
-
-@pytest.mark.parametrize("key", ["plate-prescribed", "box-prescribed"])
-def test_renumbered_nodes_keep_their_displacements(key):
-    check_renumbered(ADAPTER, key)
+class TestMfemContract(FrameworkContract):
+    adapter, module = ADAPTER, "mfem"
 
 
 @pytest.mark.parametrize("key", ["plate-strain", "box"])
@@ -54,7 +37,3 @@ def test_iterative_solver_reports_failure_when_it_cannot_converge():
     solution = get_adapter(ADAPTER).solve(problem_named("box"), {"solver": "iterative", "maxiter": 2})
     assert solution.status == "failed" and not solution.solver.converged
     assert "did not reach rtol" in solution.reason
-
-
-def test_importing_adapters_imports_no_mfem():
-    check_import_free("mfem")

@@ -1,0 +1,181 @@
+"""GetFEM adapter (Debian's python3-getfem 5.4): GetFEM assembles and solves.
+
+``gf.Mesh('ptND', points, cells)`` keeps the point and cell numbering, but the dofs of a
+P1 vector MeshFem are numbered cell by cell, not by point: node i's dofs are found through
+each cell's point ids and dof ids (``pid_from_cvid``/``basic_dof_from_cv``) and then
+checked against ``basic_dof_nodes``. A boundary group is a mesh region of (cell, face)
+pairs; face f of a GetFEM simplex is the one opposite its local vertex f (checked per
+group with ``pid_in_faces``). Solvers: GetFEM's MUMPS on the condensed ``Spmat``, or
+its CG with an incomplete LDLᵀ preconditioner (GetFEM has no AMG). Its SuperLU is not
+offered: in Debian 12's build it crashes on every matrix.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+
+import numpy as np
+import scipy.sparse as sp
+
+from femcheck.problem import Problem
+from femcheck.solution import Solution, SolverInfo
+
+from .assembled import check_node_coordinates, condensed, linear_system, load_vector, solution_of
+from .base import Adapter, distribution_version, module_available
+from .material import lame_parameters, thickness
+from .mesh_maps import locate_facets
+from .quiet import captured_stdout
+from .skfem_adapter import relative_residual
+
+INTEGRATION = {2: "IM_TRIANGLE(2)", 3: "IM_TETRAHEDRON(2)"}  # exact for P1 × P1 loads
+
+
+def getfem_version() -> str:
+    """The Debian package's version (python3-getfem has no pip metadata or __version__)."""
+    import subprocess
+
+    answer = subprocess.run(["dpkg-query", "-W", "-f=${Version}", "python3-getfem"], capture_output=True, text=True)
+    return answer.stdout.strip() or "unknown"
+
+
+def cell_vertices(mesh, n_cells: int, dim: int) -> np.ndarray:
+    """(n_cells, dim+1) point ids of each GetFEM convex, in GetFEM's local vertex order."""
+    pids, _ = mesh.pid_from_cvid(np.arange(n_cells))
+    return np.asarray(pids).reshape(n_cells, dim + 1)
+
+
+def dof_map(mesh, space, problem: Problem) -> np.ndarray:
+    """(n_nodes, dim) GetFEM dofs of each node, checked against GetFEM's dof coordinates."""
+    n_nodes, n_cells, dim = problem.mesh.n_nodes, problem.mesh.n_cells, problem.dim
+    check_node_coordinates(mesh.pts().T, problem, "getfem")
+    dofs, _ = space.basic_dof_from_cvid(np.arange(n_cells))
+    dofs = np.asarray(dofs).reshape(n_cells, dim + 1, dim)  # a P1 vector dof per (vertex, component)
+    dof_of_node = np.full((n_nodes, dim), -1)
+    dof_of_node[cell_vertices(mesh, n_cells, dim).ravel()] = dofs.reshape(-1, dim)
+    if (dof_of_node < 0).any():
+        raise ValueError(f"getfem: node {int(np.flatnonzero(dof_of_node[:, 0] < 0)[0])} belongs to no cell")
+    if len(np.unique(dof_of_node)) != space.nbdof():
+        raise ValueError(f"getfem: the {space.nbdof()} dofs are not one per node and component")
+    coordinates = space.basic_dof_nodes().T
+    for component in range(dim):
+        check_node_coordinates(coordinates[dof_of_node[:, component]], problem, "getfem")
+    return dof_of_node
+
+
+def mark_boundaries(mesh, problem: Problem) -> dict[str, int]:
+    """Each boundary group as a GetFEM region of its (cell, face) pairs; name → region id."""
+    dim, n_nodes = problem.dim, problem.mesh.n_nodes
+    outer = np.asarray(mesh.outer_faces())  # (2, n): convex id, face number
+    vertices = cell_vertices(mesh, problem.mesh.n_cells, dim)[outer[0]]
+    keep = np.arange(dim + 1)[None, :] != outer[1][:, None]  # face f omits local vertex f
+    faces = vertices[keep].reshape(-1, dim)
+    regions = {}
+    for region, (group, facets) in enumerate(problem.mesh.boundaries.items(), start=1):
+        chosen = outer[:, locate_facets(faces, facets, n_nodes, group)]
+        mesh.set_region(region, chosen)
+        found = np.unique(mesh.pid_in_faces(chosen)) if chosen.size else np.zeros(0, int)
+        if not np.array_equal(found, np.unique(facets)):
+            raise ValueError(f"getfem: region of boundary group {group!r} holds nodes other than the group's")
+        regions[group] = region
+    return regions
+
+
+def as_scipy(matrix) -> sp.csr_matrix:
+    """A GetFEM Spmat as scipy CSR."""
+    columns, rows = matrix.csc_ind()
+    n_rows, n_columns = matrix.size()
+    return sp.csc_matrix((matrix.csc_val(), rows, columns), shape=(n_rows, n_columns)).tocsr()
+
+
+def solve_getfem(K, A: sp.csr_matrix, b: np.ndarray, free: np.ndarray, solver: str, rtol: float,
+                 maxiter: int) -> tuple[np.ndarray, SolverInfo]:
+    """Solve K_ff u_f = b (A = K_ff in scipy, for the residual) with a GetFEM solver on the
+    condensed copy of GetFEM's own K."""
+    import getfem as gf
+
+    matrix = gf.Spmat("copy", K, free, free)
+    if solver == "mumps":
+        x = np.asarray(gf.linsolve("mumps", matrix, b)).ravel()
+    else:
+        preconditioner = gf.Precond("ildlt", matrix)
+        with captured_stdout() as printed:  # 'noisy' prints one line per iteration
+            x = np.asarray(gf.linsolve("cg", matrix, b, preconditioner, "noisy", "res", rtol,
+                                       "maxiter", maxiter)).ravel()
+        residual = relative_residual(A, b, x)
+        return x, SolverInfo(name=solver, iterations=cg_iterations(printed[0]), residual=residual,
+                             converged=bool(residual <= rtol), rtol=rtol)
+    return x, SolverInfo(name=solver, residual=relative_residual(A, b, x))
+
+
+def cg_iterations(noisy_output: str) -> int:
+    """The iteration count from the output of GetFEM's noisy CG (it returns none)."""
+    counts = [int(m) for m in re.findall(r"iter\s+(\d+)", noisy_output)]
+    if not counts:
+        raise RuntimeError(f"getfem: no iteration count in the CG output: {noisy_output[-200:]!r}")
+    return max(counts)
+
+
+class GetfemAdapter(Adapter):
+    """GetFEM assembly with its MUMPS or CG + ILDLᵀ."""
+
+    name = "getfem"
+    # not "superlu": Debian 12's GetFEM 5.4.2 crashes (SIGSEGV in libsuperlu5's dgssvx)
+    # on any matrix, a 5 × 5 tridiagonal one included
+    direct_solvers = ("mumps",)
+    iterative_solvers = ("cg+ildlt",)
+    distributions = ("numpy", "scipy")  # python3-getfem is a Debian package: see framework_versions
+    capabilities = frozenset({
+        "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
+        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
+    })
+
+    def available(self) -> tuple[bool, str]:
+        return module_available("getfem", "GetFEM (Debian python3-getfem)")
+
+    def framework_versions(self) -> dict[str, str]:
+        """numpy/scipy from pip metadata, GetFEM from dpkg: a Debian upgrade re-solves."""
+        return {**super().framework_versions(), "getfem": getfem_version()}
+
+    def solve(self, problem: Problem, options: dict) -> Solution:
+        import getfem as gf
+
+        gf.util("trace level", 0)  # GetFEM's warnings go to stderr otherwise
+        dim, timings = problem.dim, {}
+        start = time.perf_counter()
+        mesh = gf.Mesh("ptND", problem.mesh.points.T.astype(float), problem.mesh.cells.T.astype(int))
+        space = gf.MeshFem(mesh, dim)
+        space.set_classical_fem(1)
+        dof_of_node = dof_map(mesh, space, problem)
+        regions = mark_boundaries(mesh, problem)
+        integration = gf.MeshIm(mesh, gf.Integ(INTEGRATION[dim]))
+        timings["mesh"] = time.perf_counter() - start
+
+        start = time.perf_counter()
+        lam, mu = lame_parameters(problem.material, dim, options.get("plane"))
+        h = thickness(problem.material, dim)
+        constants = gf.MeshFem(mesh, 1)
+        constants.set_classical_fem(0)
+        ones = np.ones(constants.nbdof())
+        K_getfem = gf.asm_linear_elasticity(integration, space, constants, h * lam * ones, h * mu * ones)
+        K = as_scipy(K_getfem)
+        f = load_vector(problem, dof_of_node, space.nbdof(),
+                        lambda: h * as_scipy(gf.asm_mass_matrix(integration, space)),
+                        lambda group: h * as_scipy(gf.asm_mass_matrix(integration, space, space, regions[group])))
+        system = linear_system(problem, K, f, dof_of_node)
+        A, b, free = condensed(system)
+        timings["assembly"] = time.perf_counter() - start
+
+        start = time.perf_counter()
+        solver = self.choose_solver(options, problem.n_dofs, dim)
+        u_free, info = solve_getfem(K_getfem, A, b, free, solver, float(options.get("rtol", 1e-10)),
+                                    int(options.get("maxiter", 20000)))
+        timings["solve"] = time.perf_counter() - start
+
+        start = time.perf_counter()
+        solution = solution_of(self.name, problem, system, u_free, free, info,
+                               {"getfem": getfem_version(), "numpy": np.__version__,
+                                "scipy": distribution_version("scipy")})
+        timings["postprocess"] = time.perf_counter() - start
+        solution.timings = timings
+        return solution
