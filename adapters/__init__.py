@@ -13,6 +13,7 @@ import importlib
 from .base import Adapter
 from .fenicsx.adapter import FenicsxAdapter
 from .getfem_adapter import GetfemAdapter
+from .kratos_adapter import KratosAdapter
 from .mfem_adapter import MfemAdapter
 from .reference_adapter import ReferenceAdapter
 from .skfem_adapter import SkfemAdapter
@@ -23,6 +24,7 @@ ADAPTERS: dict[str, type[Adapter]] = {
     "fenicsx": FenicsxAdapter,
     "mfem": MfemAdapter,
     "getfem": GetfemAdapter,
+    "kratos": KratosAdapter,
 }
 
 

@@ -72,6 +72,9 @@ class FrameworkContract:
 
     adapter: str = ""
     module: str = ""
+    #: key -> the finding that makes this framework's iterative solve fail there: the test
+    #: then asserts it still fails (so a fixed framework shows up, instead of a skip)
+    iterative_failures: dict[str, str] = {}
 
     @pytest.mark.parametrize("key", problem_keys())
     def test_direct_solve_equals_reference(self, key):
@@ -79,6 +82,10 @@ class FrameworkContract:
 
     @pytest.mark.parametrize("key", problem_keys())
     def test_iterative_solve_within_rtol_bound(self, key):
+        if key in self.iterative_failures:
+            with pytest.raises(AssertionError):
+                check_iterative(self.adapter, key)
+            return
         check_iterative(self.adapter, key)
 
     @pytest.mark.parametrize("key", ["patch2d@0", "patch3d@0"])
