@@ -22,7 +22,7 @@ from femcheck.problem import Problem
 from femcheck.solution import Solution, SolverInfo
 
 from .assembled import check_node_coordinates, condensed, linear_system, load_vector, solution_of
-from .base import Adapter, distribution_version, module_available
+from .base import Adapter, module_available
 from .material import lame_parameters, thickness
 from .mesh_maps import locate_facets
 from .quiet import captured_stdout
@@ -31,12 +31,20 @@ from .skfem_adapter import relative_residual
 INTEGRATION = {2: "IM_TRIANGLE(2)", 3: "IM_TETRAHEDRON(2)"}  # exact for P1 × P1 loads
 
 
-def getfem_version() -> str:
-    """The Debian package's version (python3-getfem has no pip metadata or __version__)."""
+#: the Debian packages whose code shapes GetFEM's results (its solver library included)
+DEBIAN_PACKAGES = ("python3-getfem", "libgetfem5", "libmumps-seq-5.5")
+
+
+def debian_versions() -> dict[str, str]:
+    """Installed version of each of DEBIAN_PACKAGES from dpkg ("not installed" if absent):
+    python3-getfem has no pip metadata and no __version__."""
     import subprocess
 
-    answer = subprocess.run(["dpkg-query", "-W", "-f=${Version}", "python3-getfem"], capture_output=True, text=True)
-    return answer.stdout.strip() or "unknown"
+    versions = {}
+    for package in DEBIAN_PACKAGES:
+        answer = subprocess.run(["dpkg-query", "-W", "-f=${Version}", package], capture_output=True, text=True)
+        versions[package] = answer.stdout.strip() if answer.returncode == 0 else "not installed"
+    return versions
 
 
 def cell_vertices(mesh, n_cells: int, dim: int) -> np.ndarray:
@@ -134,8 +142,8 @@ class GetfemAdapter(Adapter):
         return module_available("getfem", "GetFEM (Debian python3-getfem)")
 
     def framework_versions(self) -> dict[str, str]:
-        """numpy/scipy from pip metadata, GetFEM from dpkg: a Debian upgrade re-solves."""
-        return {**super().framework_versions(), "getfem": getfem_version()}
+        """numpy/scipy from pip metadata, GetFEM and MUMPS from dpkg: a Debian upgrade re-solves."""
+        return {**super().framework_versions(), **debian_versions()}
 
     def solve(self, problem: Problem, options: dict) -> Solution:
         import getfem as gf
@@ -174,8 +182,7 @@ class GetfemAdapter(Adapter):
 
         start = time.perf_counter()
         solution = solution_of(self.name, problem, system, u_free, free, info,
-                               {"getfem": getfem_version(), "numpy": np.__version__,
-                                "scipy": distribution_version("scipy")})
+                               self.framework_versions())
         timings["postprocess"] = time.perf_counter() - start
         solution.timings = timings
         return solution
