@@ -22,8 +22,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def test_registry_names_and_unknown_name_lists_valid_ones():
-    assert set(ADAPTERS) == {"reference", "skfem", "fenicsx"}
-    with pytest.raises(KeyError, match="valid: reference, skfem, fenicsx"):
+    assert set(ADAPTERS) == {"reference", "skfem", "fenicsx", "mfem", "getfem", "kratos"}
+    with pytest.raises(KeyError, match="valid: reference, skfem, fenicsx, mfem, getfem, kratos"):
         get_adapter("abaqus")
 
 
