@@ -135,7 +135,10 @@ def test_a_case_loaded_from_a_mesh_file_runs_through_every_adapter(tmp_path):
     rows = pd.read_csv(tmp_path / "report" / "results.csv")
     assert set(rows["case"]) == {"plate"}
     assert set(rows["status"]) == {"ok"}
-    assert set(rows["adapter"]) == {"reference", "skfem", "fenicsx"}
+    from adapters import ADAPTERS, get_adapter
+
+    # every registered adapter whose framework imports here (all of them after scripts/setup)
+    assert set(rows["adapter"]) == {name for name in ADAPTERS if get_adapter(name).available()[0]}
     assert rows["probe:corner_uy"].notna().all()
     # the frameworks really were compared with the oracle (not skipped)
     assert rows.loc[rows["adapter"] != "reference", "max_diff_vs_oracle"].max() < 1e-10
