@@ -13,6 +13,9 @@ import importlib
 from .base import Adapter
 from .felupe_adapter import FelupeAdapter
 from .fenicsx.adapter import FenicsxAdapter
+from .getfem_adapter import GetfemAdapter
+from .kratos_adapter import KratosAdapter
+from .mfem_adapter import MfemAdapter
 from .ngsolve_adapter import NgsolveAdapter
 from .nutils_adapter import NutilsAdapter
 from .reference_adapter import ReferenceAdapter
@@ -25,6 +28,9 @@ ADAPTERS: dict[str, type[Adapter]] = {
     "ngsolve": NgsolveAdapter,
     "felupe": FelupeAdapter,
     "nutils": NutilsAdapter,
+    "mfem": MfemAdapter,
+    "getfem": GetfemAdapter,
+    "kratos": KratosAdapter,
 }
 
 

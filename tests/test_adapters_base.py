@@ -22,7 +22,8 @@ REPO = Path(__file__).resolve().parents[1]
 
 def test_registry_names_and_unknown_name_lists_valid_ones():
     # a superset: the optional frameworks' adapters are registered after these
-    assert {"reference", "skfem", "fenicsx", "ngsolve", "felupe", "nutils"} <= set(ADAPTERS)
+    assert {"reference", "skfem", "fenicsx", "ngsolve", "felupe", "nutils",
+            "mfem", "getfem", "kratos"} <= set(ADAPTERS)
     with pytest.raises(KeyError, match="valid: reference, skfem, fenicsx, "):
         get_adapter("abaqus")
 
