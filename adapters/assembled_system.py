@@ -33,11 +33,13 @@ def check_node_coordinates(coordinates: np.ndarray, problem: Problem, framework:
     wrong = np.flatnonzero(np.abs(coordinates - points).max(axis=1) > 1e-12 * scale)
     if wrong.size:
         node = int(wrong[0])
-        raise ValueError(f"{framework}: node {node} is at {coordinates[node].tolist()} in the framework's "
-                         f"mesh, expected {points[node].tolist()} (node order not preserved)")
+        raise ValueError(f"{framework}: node {node} is at {coordinates[node].tolist()} "
+                         f"in the framework's mesh, expected {points[node].tolist()} "
+                         f"(node order not preserved)")
 
 
-def load_vector(problem: Problem, dof_of_node: np.ndarray, n_dofs: int, cell_mass: Callable[[], sp.spmatrix],
+def load_vector(problem: Problem, dof_of_node: np.ndarray, n_dofs: int,
+                cell_mass: Callable[[], sp.spmatrix],
                 facet_mass: Callable[[str], sp.spmatrix]) -> np.ndarray:
     """Body forces, tractions and point loads as one vector in the framework's dof order.
 
@@ -62,7 +64,8 @@ def load_vector(problem: Problem, dof_of_node: np.ndarray, n_dofs: int, cell_mas
     return f
 
 
-def linear_system(problem: Problem, K: sp.spmatrix, f: np.ndarray, dof_of_node: np.ndarray) -> LinearSystem:
+def linear_system(problem: Problem, K: sp.spmatrix, f: np.ndarray,
+                  dof_of_node: np.ndarray) -> LinearSystem:
     """K, f and the Dirichlet data (constrained dofs, prescribed values) in framework dofs."""
     n_nodes, dim = problem.mesh.n_nodes, problem.dim
     fixed, values = np.zeros((n_nodes, dim), bool), np.zeros((n_nodes, dim))
@@ -84,8 +87,8 @@ def condensed(system: LinearSystem) -> tuple[sp.csr_matrix, np.ndarray, np.ndarr
     return system.K[free][:, free].tocsr(), rhs[free], free
 
 
-def solution_of(adapter: str, problem: Problem, system: LinearSystem, u_free: np.ndarray, free: np.ndarray,
-                info: SolverInfo, versions: dict[str, str]) -> Solution:
+def solution_of(adapter: str, problem: Problem, system: LinearSystem, u_free: np.ndarray,
+                free: np.ndarray, info: SolverInfo, versions: dict[str, str]) -> Solution:
     """The Solution in the Problem's node order, energies and reactions from the framework's K."""
     u = system.prescribed.copy()
     u[free] = u_free

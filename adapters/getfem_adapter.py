@@ -48,7 +48,8 @@ def debian_versions() -> dict[str, str]:
 
     versions = {}
     for package in DEBIAN_PACKAGES:
-        answer = subprocess.run(["dpkg-query", "-W", "-f=${Version}", package], capture_output=True, text=True)
+        answer = subprocess.run(["dpkg-query", "-W", "-f=${Version}", package],
+                                capture_output=True, text=True)
         versions[package] = answer.stdout.strip() if answer.returncode == 0 else "not installed"
     return versions
 
@@ -64,11 +65,13 @@ def dof_map(mesh, space, problem: Problem) -> np.ndarray:
     n_nodes, n_cells, dim = problem.mesh.n_nodes, problem.mesh.n_cells, problem.dim
     check_node_coordinates(mesh.pts().T, problem, "getfem")
     dofs, _ = space.basic_dof_from_cvid(np.arange(n_cells))
-    dofs = np.asarray(dofs).reshape(n_cells, dim + 1, dim)  # a P1 vector dof per (vertex, component)
+    # a P1 vector dof per (vertex, component)
+    dofs = np.asarray(dofs).reshape(n_cells, dim + 1, dim)
     dof_of_node = np.full((n_nodes, dim), -1)
     dof_of_node[cell_vertices(mesh, n_cells, dim).ravel()] = dofs.reshape(-1, dim)
     if (dof_of_node < 0).any():
-        raise ValueError(f"getfem: node {int(np.flatnonzero(dof_of_node[:, 0] < 0)[0])} belongs to no cell")
+        orphan = int(np.flatnonzero(dof_of_node[:, 0] < 0)[0])
+        raise ValueError(f"getfem: node {orphan} belongs to no cell")
     if len(np.unique(dof_of_node)) != space.nbdof():
         raise ValueError(f"getfem: the {space.nbdof()} dofs are not one per node and component")
     coordinates = space.basic_dof_nodes().T
@@ -90,7 +93,8 @@ def mark_boundaries(mesh, problem: Problem) -> dict[str, int]:
         mesh.set_region(region, chosen)
         found = np.unique(mesh.pid_in_faces(chosen)) if chosen.size else np.zeros(0, int)
         if not np.array_equal(found, np.unique(facets)):
-            raise ValueError(f"getfem: region of boundary group {group!r} holds nodes other than the group's")
+            raise ValueError(f"getfem: region of boundary group {group!r} "
+                             f"holds nodes other than the group's")
         regions[group] = region
     return regions
 
@@ -157,7 +161,8 @@ class GetfemAdapter(Adapter):
         gf.util("trace level", 0)  # GetFEM's warnings go to stderr otherwise
         dim, timings = problem.dim, {}
         start = time.perf_counter()
-        mesh = gf.Mesh("ptND", problem.mesh.points.T.astype(float), problem.mesh.cells.T.astype(int))
+        mesh = gf.Mesh("ptND", problem.mesh.points.T.astype(float),
+                       problem.mesh.cells.T.astype(int))
         space = gf.MeshFem(mesh, dim)
         space.set_classical_fem(1)
         dof_of_node = dof_map(mesh, space, problem)
@@ -171,11 +176,13 @@ class GetfemAdapter(Adapter):
         constants = gf.MeshFem(mesh, 1)
         constants.set_classical_fem(0)
         ones = np.ones(constants.nbdof())
-        K_getfem = gf.asm_linear_elasticity(integration, space, constants, h * lam * ones, h * mu * ones)
+        K_getfem = gf.asm_linear_elasticity(integration, space, constants,
+                                            h * lam * ones, h * mu * ones)
         K = as_scipy(K_getfem)
         f = load_vector(problem, dof_of_node, space.nbdof(),
                         lambda: h * as_scipy(gf.asm_mass_matrix(integration, space)),
-                        lambda group: h * as_scipy(gf.asm_mass_matrix(integration, space, space, regions[group])))
+                        lambda group: h * as_scipy(
+                            gf.asm_mass_matrix(integration, space, space, regions[group])))
         system = linear_system(problem, K, f, dof_of_node)
         A, b, free = condensed(system)
         timings["assembly"] = time.perf_counter() - start

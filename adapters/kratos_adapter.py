@@ -34,7 +34,8 @@ from .skfem_adapter import relative_residual
 
 #: Kratos' elements, load conditions and laws by dimension (version-specific names)
 ELEMENT = {2: "SmallDisplacementElement2D3N", 3: "SmallDisplacementElement3D4N"}
-FACET_LOAD = {2: ("LineLoadCondition2D2N", "LINE_LOAD"), 3: ("SurfaceLoadCondition3D3N", "SURFACE_LOAD")}
+FACET_LOAD = {2: ("LineLoadCondition2D2N", "LINE_LOAD"),
+              3: ("SurfaceLoadCondition3D3N", "SURFACE_LOAD")}
 POINT_LOAD = {2: "PointLoadCondition2D1N", 3: "PointLoadCondition3D1N"}
 LAW = {"stress": "LinearElasticPlaneStress2DLaw", "strain": "LinearElasticPlaneStrain2DLaw",
        3: "LinearElastic3DLaw"}
@@ -65,7 +66,8 @@ def model_part(model, problem: Problem, plane: str | None):
     part = model.CreateModelPart("femcheck")
     part.ProcessInfo[KM.DOMAIN_SIZE] = dim
     facet_name, facet_variable = FACET_LOAD[dim]
-    for variable in (KM.DISPLACEMENT, KM.REACTION, KM.VOLUME_ACCELERATION, getattr(SMA, facet_variable)):
+    for variable in (KM.DISPLACEMENT, KM.REACTION, KM.VOLUME_ACCELERATION,
+                     getattr(SMA, facet_variable)):
         part.AddNodalSolutionStepVariable(variable)
     points = np.zeros((mesh.n_nodes, 3))
     points[:, :dim] = mesh.points
@@ -80,7 +82,8 @@ def model_part(model, problem: Problem, plane: str | None):
     properties.SetValue(SMA.INTEGRATION_ORDER, INTEGRATION_ORDER[dim])
     if dim == 2:
         properties.SetValue(KM.THICKNESS, material.thickness)
-    properties.SetValue(KM.CONSTITUTIVE_LAW, getattr(SMA, LAW[plane or material.plane if dim == 2 else 3])())
+    law = LAW[plane or material.plane if dim == 2 else 3]
+    properties.SetValue(KM.CONSTITUTIVE_LAW, getattr(SMA, law)())
     for element, cell in enumerate(mesh.cells, start=1):
         part.CreateNewElement(ELEMENT[dim], element, [int(v) + 1 for v in cell], properties)
 
@@ -91,12 +94,14 @@ def model_part(model, problem: Problem, plane: str | None):
                                                 [int(v) + 1 for v in facet], properties)
             condition_groups[condition.Id] = ("traction", group)
     for index, point in enumerate(problem.point_loads):
-        condition = part.CreateNewCondition(POINT_LOAD[dim], len(condition_groups) + 1, [point.node + 1], properties)
-        condition.SetValue(SMA.POINT_LOAD, [*np.asarray(point.force, dtype=float), *[0.0] * (3 - dim)])
+        condition = part.CreateNewCondition(POINT_LOAD[dim], len(condition_groups) + 1,
+                                            [point.node + 1], properties)
+        condition.SetValue(SMA.POINT_LOAD,
+                           [*np.asarray(point.force, dtype=float), *[0.0] * (3 - dim)])
         condition_groups[condition.Id] = ("point", index)
     for component in COMPONENTS:
-        KM.VariableUtils().AddDof(getattr(KM, component), getattr(KM, component.replace("DISPLACEMENT", "REACTION")),
-                                  part)
+        reaction = getattr(KM, component.replace("DISPLACEMENT", "REACTION"))
+        KM.VariableUtils().AddDof(getattr(KM, component), reaction, part)
     if dim == 2:  # the 2D elements have no z dof; fixing it keeps it out of the system
         for node in part.Nodes:
             node.Fix(KM.DISPLACEMENT_Z)
@@ -110,8 +115,8 @@ def linear_solver(name: str, rtol: float, maxiter: int, dim: int):
 
     settings = {"skyline-lu": {"solver_type": "skyline_lu_factorization"},
                 "sparse-lu": {"solver_type": "sparse_lu"},
-                "cg+jacobi": {"solver_type": "cg", "preconditioner_type": "diagonal", "tolerance": rtol,
-                            "max_iteration": maxiter},
+                "cg+jacobi": {"solver_type": "cg", "preconditioner_type": "diagonal",
+                              "tolerance": rtol, "max_iteration": maxiter},
                 "cg+amgcl": {"solver_type": "amgcl", "krylov_type": "cg", "tolerance": rtol,
                              "max_iteration": maxiter, "verbosity": 0, "block_size": dim,
                              "use_block_matrices_if_possible": True}}[name]
@@ -125,7 +130,8 @@ class KratosSystem:
         KM, _ = kratos()
         self.part, self.scheme = part, KM.ResidualBasedIncrementalUpdateStaticScheme()
         self.builder = KM.ResidualBasedBlockBuilderAndSolver(solver)
-        self.strategy = KM.ResidualBasedLinearStrategy(part, self.scheme, self.builder, False, False, False, False)
+        self.strategy = KM.ResidualBasedLinearStrategy(part, self.scheme, self.builder,
+                                                       False, False, False, False)
         self.strategy.Initialize()
         self.strategy.InitializeSolutionStep()
         self.A, self.b = self.strategy.GetSystemMatrix(), self.strategy.GetSystemVector()
@@ -157,10 +163,12 @@ def dof_map(part, problem: Problem) -> np.ndarray:
     dim, nodes = problem.dim, [part.GetNode(i + 1) for i in range(problem.mesh.n_nodes)]
     coordinates = np.array([[node.X0, node.Y0, node.Z0] for node in nodes])[:, :dim]
     check_node_coordinates(coordinates, problem, "kratos")
-    return np.array([[node.GetDof(getattr(KM, c)).EquationId for c in COMPONENTS[:dim]] for node in nodes])
+    return np.array([[node.GetDof(getattr(KM, c)).EquationId for c in COMPONENTS[:dim]]
+                     for node in nodes])
 
 
-def load_vector(system: KratosSystem, problem: Problem, condition_groups: dict, dof_of_node: np.ndarray) -> np.ndarray:
+def load_vector(system: KratosSystem, problem: Problem, condition_groups: dict,
+                dof_of_node: np.ndarray) -> np.ndarray:
     """f in Kratos dofs: body force, each traction and the point loads assembled apart
     (u = 0, only that load's conditions active) and summed."""
     KM, SMA = kratos()
@@ -180,7 +188,8 @@ def load_vector(system: KratosSystem, problem: Problem, condition_groups: dict, 
         return system.build()[1]
 
     f = np.zeros(len(system.b))
-    nodal(KM.VOLUME_ACCELERATION, sum(body.values for body in problem.body_forces) if problem.body_forces else None)
+    body_force = sum(body.values for body in problem.body_forces) if problem.body_forces else None
+    nodal(KM.VOLUME_ACCELERATION, body_force)
     f += assembled(lambda load: load[0] == "point")
     nodal(KM.VOLUME_ACCELERATION, None)
     # Kratos' LINE_LOAD is a force per length of the 2D line: the traction times h
@@ -198,8 +207,9 @@ TIGHTEN = 0.1
 MAX_RESTARTS = 4
 
 
-def solve_kratos(system: KratosSystem, rhs: np.ndarray, A: sp.csr_matrix, b: np.ndarray, free: np.ndarray,
-                 name: str, rtol: float, maxiter: int, dim: int) -> tuple[np.ndarray, SolverInfo]:
+def solve_kratos(system: KratosSystem, rhs: np.ndarray, A: sp.csr_matrix, b: np.ndarray,
+                 free: np.ndarray, name: str, rtol: float, maxiter: int,
+                 dim: int) -> tuple[np.ndarray, SolverInfo]:
     """Kratos' solve of the system for ``rhs``; the residual is ‖b − A x_f‖/‖b‖ on the condensed
     system (A, b). Iterative solves continue with a tighter tolerance until it is ≤ rtol."""
     direct = name in KratosAdapter.direct_solvers
@@ -218,7 +228,8 @@ def solve_kratos(system: KratosSystem, rhs: np.ndarray, A: sp.csr_matrix, b: np.
         tolerance *= TIGHTEN
     # Kratos' AMGCL wrapper keeps no iteration count (None: not reported)
     return best, SolverInfo(name=name, iterations=iterations if name == "cg+jacobi" else None,
-                            residual=float(best_residual), converged=bool(best_residual <= rtol), rtol=rtol)
+                            residual=float(best_residual), converged=bool(best_residual <= rtol),
+                            rtol=rtol)
 
 
 class KratosAdapter(Adapter):
@@ -260,8 +271,8 @@ class KratosAdapter(Adapter):
         timings["assembly"] = time.perf_counter() - start
 
         start = time.perf_counter()
-        dx, info = solve_kratos(system, f - K @ linear.prescribed, A, b, free, solver_name, rtol, maxiter,
-                                problem.dim)
+        dx, info = solve_kratos(system, f - K @ linear.prescribed, A, b, free, solver_name, rtol,
+                                maxiter, problem.dim)
         timings["solve"] = time.perf_counter() - start
 
         start = time.perf_counter()

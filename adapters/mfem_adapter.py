@@ -60,7 +60,8 @@ def mfem_mesh(problem: Problem):
 
 def as_scipy(matrix) -> sp.csr_matrix:
     """A copy of an mfem.SparseMatrix as scipy CSR (MFEM owns the arrays it exposes)."""
-    return sp.csr_matrix((matrix.GetDataArray().copy(), matrix.GetJArray().copy(), matrix.GetIArray().copy()),
+    return sp.csr_matrix((matrix.GetDataArray().copy(), matrix.GetJArray().copy(),
+                          matrix.GetIArray().copy()),
                          shape=(matrix.Height(), matrix.Width()))
 
 
@@ -83,12 +84,14 @@ def vertex_dofs(mesh, space, problem: Problem) -> np.ndarray:
     n_nodes, dim = problem.mesh.n_nodes, problem.dim
     if mesh.GetNV() != n_nodes:
         raise ValueError(f"mfem: the mesh has {mesh.GetNV()} vertices, the Problem {n_nodes} nodes")
-    check_node_coordinates(np.array([mesh.GetVertexArray(i) for i in range(n_nodes)]), problem, "mfem")
+    coordinates = np.array([mesh.GetVertexArray(i) for i in range(n_nodes)])
+    check_node_coordinates(coordinates, problem, "mfem")
     scalar = np.array([space.GetVertexDofs(i)[0] for i in range(n_nodes)])
     return np.array([[space.DofToVDof(int(d), c) for c in range(dim)] for d in scalar])
 
 
-def solve_cg_gs(A: sp.csr_matrix, b: np.ndarray, rtol: float, maxiter: int) -> tuple[np.ndarray, SolverInfo]:
+def solve_cg_gs(A: sp.csr_matrix, b: np.ndarray, rtol: float,
+                maxiter: int) -> tuple[np.ndarray, SolverInfo]:
     """MFEM's CG preconditioned by symmetric Gauss-Seidel, until ‖b − Ax‖ ≤ rtol‖b‖."""
     import mfem.ser as mfem
 
@@ -111,7 +114,8 @@ def solve_cg_gs(A: sp.csr_matrix, b: np.ndarray, rtol: float, maxiter: int) -> t
         if residual <= rtol:
             break
         tolerance *= TIGHTEN
-    return x.GetDataArray().copy(), SolverInfo(name="cg+gs-mfem", iterations=iterations, residual=residual,
+    return x.GetDataArray().copy(), SolverInfo(name="cg+gs-mfem", iterations=iterations,
+                                               residual=residual,
                                                converged=bool(residual <= rtol), rtol=rtol)
 
 
@@ -152,7 +156,8 @@ class MfemAdapter(Adapter):
             return assembled_matrix(space, mfem.VectorMassIntegrator(h_coefficient), marker)
 
         f = load_vector(problem, dof_of_node, space.GetVSize(),
-                        lambda: assembled_matrix(space, mfem.VectorMassIntegrator(h_coefficient)), facet_mass)
+                        lambda: assembled_matrix(space, mfem.VectorMassIntegrator(h_coefficient)),
+                        facet_mass)
         system = linear_system(problem, K, f, dof_of_node)
         A, b, free = condensed(system)
         timings["assembly"] = time.perf_counter() - start
@@ -163,7 +168,8 @@ class MfemAdapter(Adapter):
             u_free, info = solve_direct(A, b)
             info.name = solver
         else:
-            u_free, info = solve_cg_gs(A, b, float(options.get("rtol", 1e-10)), int(options.get("maxiter", 20000)))
+            u_free, info = solve_cg_gs(A, b, float(options.get("rtol", 1e-10)),
+                                       int(options.get("maxiter", 20000)))
         timings["solve"] = time.perf_counter() - start
 
         start = time.perf_counter()

@@ -45,7 +45,8 @@ def check_patch_exact(adapter_name: str, key: str) -> None:
     solution = solve_or_skip(adapter_name, problem, {"solver": "direct"})
     exact = problem.exact.displacement(problem.mesh.points)
     error = np.abs(solution.displacement - exact).max() / np.abs(exact).max()
-    assert error <= PATCH_ROUND_OFF, f"{adapter_name} on {key}: {error:.2e} from the exact linear field"
+    assert error <= PATCH_ROUND_OFF, (f"{adapter_name} on {key}: {error:.2e} "
+                                      f"from the exact linear field")
 
 
 def check_renumbered(adapter_name: str, key: str) -> None:
@@ -54,7 +55,8 @@ def check_renumbered(adapter_name: str, key: str) -> None:
     renumbered, new_of_old = permuted(problem_named(key), seed=3)
     solution = solve_or_skip(adapter_name, renumbered, {"solver": "direct"})
     scale = np.abs(original.displacement).max()
-    assert np.abs(solution.displacement[new_of_old] - original.displacement).max() <= ROUND_OFF * scale
+    difference = np.abs(solution.displacement[new_of_old] - original.displacement).max()
+    assert difference <= ROUND_OFF * scale
 
 
 def moved_node(problem: Problem, node: int) -> Problem:
@@ -70,11 +72,13 @@ def moved_node(problem: Problem, node: int) -> Problem:
 def check_import_free(module: str) -> None:
     """Importing ``adapters`` must not import the framework (each adapter imports it lazily)."""
     code = f"import sys, adapters; sys.exit(1 if {module!r} in sys.modules else 0)"
-    assert subprocess.run([sys.executable, "-c", code]).returncode == 0, f"importing adapters imported {module}"
+    child = subprocess.run([sys.executable, "-c", code])
+    assert child.returncode == 0, f"importing adapters imported {module}"
 
 
 class FrameworkContract:
-    """The oracle comparisons for one adapter: ``adapter`` (its name), ``module`` (its framework's)."""
+    """The oracle comparisons for one adapter: ``adapter`` (its name),
+    ``module`` (its framework's)."""
 
     adapter: str = ""
     module: str = ""

@@ -69,13 +69,15 @@ def test_debian_getfem_superlu_still_crashes():
     """The finding that keeps SuperLU out: GetFEM 5.4.2 (Debian 12) dies with SIGSEGV in
     libsuperlu5's dgssvx on a 5 × 5 tridiagonal matrix. When this test fails, the Debian
     build is fixed: offer "superlu" again (and test it against the oracle)."""
-    child = subprocess.run([sys.executable, "-c", SUPERLU_5X5], capture_output=True, text=True, timeout=120)
+    child = subprocess.run([sys.executable, "-c", SUPERLU_5X5],
+                           capture_output=True, text=True, timeout=120)
     assert child.returncode == -11, (child.returncode, child.stdout, child.stderr)
 
 
 def test_iterative_solver_reports_failure_when_it_cannot_converge():
     """Negative: CG capped at 2 iterations must say it failed, not return a wrong answer."""
-    solution = get_adapter(ADAPTER).solve(problem_named("box"), {"solver": "iterative", "maxiter": 2})
+    solution = get_adapter(ADAPTER).solve(problem_named("box"),
+                                          {"solver": "iterative", "maxiter": 2})
     assert solution.status == "failed" and not solution.solver.converged
     assert solution.solver.iterations == 2
 
@@ -83,4 +85,5 @@ def test_iterative_solver_reports_failure_when_it_cannot_converge():
 def test_framework_versions_name_the_debian_packages():
     """The cache key holds GetFEM's Debian versions (no pip metadata exists for it)."""
     versions = get_adapter(ADAPTER).framework_versions()
-    assert versions["python3-getfem"].startswith("5.4") and versions["libmumps-seq-5.5"] != "not installed"
+    assert versions["python3-getfem"].startswith("5.4")
+    assert versions["libmumps-seq-5.5"] != "not installed"

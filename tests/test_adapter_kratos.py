@@ -74,7 +74,8 @@ def test_thick_plate_traction_uses_line_load_per_length():
     doubles its traction load. Holds the convention to the oracle at round-off."""
     problem = problem_named("plate-stress")
     assert problem.material.thickness == 0.5
-    assert_agrees(get_adapter(ADAPTER).solve(problem, {"solver": "direct"}), reference_solution("plate-stress"))
+    solution = get_adapter(ADAPTER).solve(problem, {"solver": "direct"})
+    assert_agrees(solution, reference_solution("plate-stress"))
 
 
 def test_tetrahedron_rule_of_order_2_is_only_accurate_to_1e_8():
@@ -90,15 +91,18 @@ def test_tetrahedron_rule_of_order_2_is_only_accurate_to_1e_8():
         truncated = get_adapter(ADAPTER).solve(problem_named(key), {"solver": "direct"})
     finally:
         kratos_adapter.INTEGRATION_ORDER.update(original)
-    error = np.abs(truncated.displacement - reference.displacement).max() / np.abs(reference.displacement).max()
+    scale = np.abs(reference.displacement).max()
+    error = np.abs(truncated.displacement - reference.displacement).max() / scale
     assert 1e-10 < error < 1e-7, error
 
 
 def test_banner_stays_off_stdout():
     code = ("import sys; sys.path.insert(0, 'tests'); from adapters import get_adapter; "
-            "from adapter_problems import plate; s = get_adapter('kratos').solve(plate(), {'solver': 'direct'}); "
+            "from adapter_problems import plate; "
+            "s = get_adapter('kratos').solve(plate(), {'solver': 'direct'}); "
             "print('status', s.status)")
-    child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    child = subprocess.run([sys.executable, "-c", code],
+                           capture_output=True, text=True, timeout=300)
     assert child.returncode == 0, child.stderr
     assert child.stdout.splitlines()[0] == "status ok", child.stdout[:500]
     assert "KRATOS" not in child.stdout.upper().replace("DEREGISTERING KRATOSMULTIPHYSICS", "")

@@ -23,7 +23,8 @@ def test_node_order_mismatch_is_an_error_naming_the_node(key):
 
     problem = problem_named(key)
     mesh, _ = mfem_mesh(problem)
-    space = mfem.FiniteElementSpace(mesh, mfem.H1_FECollection(1, problem.dim), problem.dim, mfem.Ordering.byVDIM)
+    space = mfem.FiniteElementSpace(mesh, mfem.H1_FECollection(1, problem.dim), problem.dim,
+                                    mfem.Ordering.byVDIM)
     assert vertex_dofs(mesh, space, problem).shape == (problem.mesh.n_nodes, problem.dim)
     with pytest.raises(ValueError, match=r"mfem: node 5 is at .* expected"):
         vertex_dofs(mesh, space, moved_node(problem, 5))
@@ -33,6 +34,7 @@ def test_iterative_solver_reports_failure_when_it_cannot_converge():
     """Negative: CG capped at 2 iterations must say it failed, not return a wrong answer."""
     from adapters import get_adapter
 
-    solution = get_adapter(ADAPTER).solve(problem_named("box"), {"solver": "iterative", "maxiter": 2})
+    solution = get_adapter(ADAPTER).solve(problem_named("box"),
+                                          {"solver": "iterative", "maxiter": 2})
     assert solution.status == "failed" and not solution.solver.converged
     assert "did not reach rtol" in solution.reason
