@@ -10,6 +10,7 @@ framework's own K). Node order is checked, never assumed: ``check_node_coordinat
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -18,7 +19,16 @@ import scipy.sparse as sp
 from contracts.problem import Problem, nodal_field
 from contracts.solution import Solution, SolverInfo, peak_memory_mb
 
-from .skfem_adapter import LinearSystem
+
+@dataclass
+class LinearSystem:
+    """The assembled, unconstrained system K u = f and its constraints, in skfem dof order."""
+
+    K: sp.csr_matrix
+    f: np.ndarray  # tractions + body forces + point loads
+    prescribed: np.ndarray  # full-length vector holding the Dirichlet values at `constrained`
+    constrained: np.ndarray  # constrained dof indices (sorted, unique)
+    dof_of_node: np.ndarray  # (n_nodes, dim): the dof of node i, component c
 
 
 def check_node_coordinates(coordinates: np.ndarray, problem: Problem, framework: str) -> None:

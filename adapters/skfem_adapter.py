@@ -10,7 +10,6 @@ exactly (quadrature order 2 for the P1×P1 products); Dirichlet values are impos
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -19,8 +18,9 @@ import scipy.sparse.linalg as spla
 from contracts.dynamic_system import DynamicSystem, damping_constants
 from contracts.problem import Problem, nodal_field
 from contracts.rigid_modes import rigid_body_modes
-from contracts.solution import Solution, SolverInfo, peak_memory_mb
+from contracts.solution import Solution, SolverInfo
 
+from .assembled_system import LinearSystem, solution_of
 from .base import Adapter, library_versions, module_available
 from .material import lame_parameters, thickness
 from .mesh_maps import locate_facets
@@ -28,17 +28,6 @@ from .node_major import constrained_in_node_major, in_node_major, row_sum_lumpin
 
 #: P1 × P1 products (load fields times test functions) are degree 2: order 2 is exact.
 LOAD_QUADRATURE_ORDER = 2
-
-
-@dataclass
-class LinearSystem:
-    """The assembled, unconstrained system K u = f and its constraints, in skfem dof order."""
-
-    K: sp.csr_matrix
-    f: np.ndarray  # tractions + body forces + point loads
-    prescribed: np.ndarray  # full-length vector holding the Dirichlet values at `constrained`
-    constrained: np.ndarray  # constrained dof indices (sorted, unique)
-    dof_of_node: np.ndarray  # (n_nodes, dim): the dof of node i, component c
 
 
 def skfem_mesh(problem: Problem):
@@ -192,7 +181,7 @@ class SkfemAdapter(Adapter):
 
         start = time.perf_counter()
         system = assemble(problem, plane=options.get("plane"), mesh=mesh)
-        A, b, x, free = skfem.condense(system.K, system.f, x=system.prescribed,
+        A, b, _, free = skfem.condense(system.K, system.f, x=system.prescribed,
                                        D=system.constrained)
         timings["assembly"] = time.perf_counter() - start
 
@@ -211,25 +200,10 @@ class SkfemAdapter(Adapter):
         timings["solve"] = time.perf_counter() - start
 
         start = time.perf_counter()
-        u = x.copy()
-        u[free] = u_free
-        Ku = system.K @ u
-        reactions = np.zeros_like(u)
-        reactions[system.constrained] = (Ku - system.f)[system.constrained]
-        solution = Solution(
-            adapter=self.name, case=problem.name, level=problem.level,
-            status="ok" if info.converged else "failed",
-            reason="" if info.converged else f"{info.name} did not reach rtol {info.rtol}",
-            displacement=u[system.dof_of_node],
-            strain_energy=float(0.5 * u @ Ku),
-            external_work=float(system.f @ u),
-            reactions=reactions[system.dof_of_node],
-            solver=info, n_dofs=problem.n_dofs,
-            versions=library_versions("skfem", "numpy", "scipy", "pyamg"),
-        )
+        solution = solution_of(self.name, problem, system, u_free, free, info,
+                               library_versions("skfem", "numpy", "scipy", "pyamg"))
         timings["postprocess"] = time.perf_counter() - start
         solution.timings = timings
-        solution.peak_memory_mb = peak_memory_mb()
         return solution
 
     def assemble_matrices(self, problem: Problem, damping=None) -> DynamicSystem:
