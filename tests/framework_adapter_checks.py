@@ -13,14 +13,12 @@ import sys
 
 import numpy as np
 import pytest
-from adapter_problems import permuted
 from test_adapters_crosscheck import (
-    ROUND_OFF,
     check_direct,
     check_iterative,
+    check_renumbered,
     problem_keys,
     problem_named,
-    reference_solution,
     solve_or_skip,
 )
 
@@ -47,16 +45,6 @@ def check_patch_exact(adapter_name: str, key: str) -> None:
     error = np.abs(solution.displacement - exact).max() / np.abs(exact).max()
     assert error <= PATCH_ROUND_OFF, (f"{adapter_name} on {key}: {error:.2e} "
                                       f"from the exact linear field")
-
-
-def check_renumbered(adapter_name: str, key: str) -> None:
-    """Renumbering the Problem's nodes moves the displacements with them (node order mapped)."""
-    original = reference_solution(key)
-    renumbered, new_of_old = permuted(problem_named(key), seed=3)
-    solution = solve_or_skip(adapter_name, renumbered, {"solver": "direct"})
-    scale = np.abs(original.displacement).max()
-    difference = np.abs(solution.displacement[new_of_old] - original.displacement).max()
-    assert difference <= ROUND_OFF * scale
 
 
 def moved_node(problem: Problem, node: int) -> Problem:

@@ -11,13 +11,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from test_adapters_crosscheck import (
-    ROUND_OFF,
     assert_agrees,
     check_direct,
     check_iterative,
+    check_renumbered,
     problem_keys,
     problem_named,
-    reference_solution,
     solve_or_skip,
 )
 from test_adapters_crosscheck import (
@@ -58,18 +57,6 @@ def patch_exact(adapter_name: str, key: str) -> None:
     exact = problem.exact.displacement(problem.mesh.points)
     error = np.abs(solution.displacement - exact).max() / np.abs(exact).max()
     assert error <= PATCH_ROUND_OFF, f"{adapter_name} on {key}: patch test error {error:.2e}"
-
-
-def renumbered_keeps_displacements(adapter_name: str, key: str) -> None:
-    """A renumbered Problem gives each node its displacement (the node map is right)."""
-    from adapter_problems import permuted
-
-    original = reference_solution(key)
-    renumbered, new_of_old = permuted(problem_named(key), seed=3)
-    solution = solve_or_skip(adapter_name, renumbered, {"solver": "direct"})
-    scale = np.abs(original.displacement).max()
-    difference = solution.displacement[new_of_old] - original.displacement
-    assert np.abs(difference).max() <= ROUND_OFF * scale
 
 
 def isolated_equals_reference(adapter_name: str) -> None:
@@ -136,7 +123,7 @@ class FrameworkAdapterChecks:
 
     @pytest.mark.parametrize("key", ["plate-prescribed", "box-prescribed"])
     def test_renumbered_nodes_keep_their_displacements(self, key):
-        renumbered_keeps_displacements(self.adapter_name, key)
+        check_renumbered(self.adapter_name, key)
 
     def test_swapped_mesh_nodes_are_an_error_naming_the_node(self, monkeypatch):
         import importlib

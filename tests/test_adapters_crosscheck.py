@@ -208,6 +208,11 @@ def test_cross_check_catches_plane_mode_confusion(adapter_name, key, wrong):
 @pytest.mark.parametrize("adapter_name", ["reference", *FRAMEWORKS])
 @pytest.mark.parametrize("key", ["plate-prescribed", "box-prescribed"])
 def test_renumbered_nodes_keep_their_displacements(adapter_name, key):
+    check_renumbered(adapter_name, key)
+
+
+def check_renumbered(adapter_name: str, key: str) -> None:
+    """Renumbering the Problem's nodes moves displacements and reactions with them."""
     original = reference_solution(key)
     renumbered, new_of_old = permuted(problem_named(key), seed=3)
     solution = solve_or_skip(adapter_name, renumbered, {"solver": "direct"})
