@@ -11,40 +11,16 @@ from __future__ import annotations
 import subprocess
 import sys
 
-import numpy as np
 import pytest
 from test_adapters_crosscheck import (
     check_direct,
     check_iterative,
+    check_patch_exact,
     check_renumbered,
     problem_keys,
-    problem_named,
-    solve_or_skip,
 )
 
-from adapters import get_adapter
 from contracts.problem import Problem
-
-#: P1 contains linear fields: a direct solve of the small, well-conditioned patch systems
-#: reproduces the exact field to rounding (as test_reference_patch holds the oracle).
-PATCH_ROUND_OFF = 1e-12
-
-
-def skip_unless_available(adapter_name: str) -> None:
-    """Skip the calling module, with the import error, when the framework is not here."""
-    ok, reason = get_adapter(adapter_name).available()
-    if not ok:
-        pytest.skip(reason, allow_module_level=True)
-
-
-def check_patch_exact(adapter_name: str, key: str) -> None:
-    """The adapter's displacement equals the patch case's exact linear field at every node."""
-    problem = problem_named(key)
-    solution = solve_or_skip(adapter_name, problem, {"solver": "direct"})
-    exact = problem.exact.displacement(problem.mesh.points)
-    error = np.abs(solution.displacement - exact).max() / np.abs(exact).max()
-    assert error <= PATCH_ROUND_OFF, (f"{adapter_name} on {key}: {error:.2e} "
-                                      f"from the exact linear field")
 
 
 def moved_node(problem: Problem, node: int) -> Problem:

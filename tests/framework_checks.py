@@ -14,10 +14,10 @@ from test_adapters_crosscheck import (
     assert_agrees,
     check_direct,
     check_iterative,
+    check_patch_exact,
     check_renumbered,
     problem_keys,
     problem_named,
-    solve_or_skip,
 )
 from test_adapters_crosscheck import (
     test_cross_check_catches_plane_mode_confusion as plane_mode_caught,
@@ -26,20 +26,10 @@ from test_adapters_crosscheck import (
 from adapters import get_adapter
 from adapters.isolation import run_isolated
 
-#: P1 reproduces a linear field exactly: only round-off of a direct solve remains
-PATCH_ROUND_OFF = 1e-12
-
 KEYS = problem_keys()
 PATCH_CASES = ["patch2d@0", "patch3d@0"]
 #: an adapter may restart its CG a few times (NGSolve's does, see its CG_RESTARTS)
 CG_ATTEMPTS = 5
-
-
-def skip_unless_available(adapter_name: str) -> None:
-    """Skip the calling module when the framework does not import (with the import error)."""
-    ok, reason = get_adapter(adapter_name).available()
-    if not ok:
-        pytest.skip(reason, allow_module_level=True)
 
 
 def direct_equals_reference(adapter_name: str, key: str) -> None:
@@ -48,15 +38,6 @@ def direct_equals_reference(adapter_name: str, key: str) -> None:
 
 def iterative_within_bound(adapter_name: str, key: str) -> None:
     check_iterative(adapter_name, key)
-
-
-def patch_exact(adapter_name: str, key: str) -> None:
-    """The patch test: the adapter's displacement is the exact linear field at round-off."""
-    problem = problem_named(key)
-    solution = solve_or_skip(adapter_name, problem, {"solver": "direct"})
-    exact = problem.exact.displacement(problem.mesh.points)
-    error = np.abs(solution.displacement - exact).max() / np.abs(exact).max()
-    assert error <= PATCH_ROUND_OFF, f"{adapter_name} on {key}: patch test error {error:.2e}"
 
 
 def isolated_equals_reference(adapter_name: str) -> None:
@@ -119,7 +100,7 @@ class FrameworkAdapterChecks:
 
     @pytest.mark.parametrize("key", PATCH_CASES)
     def test_patch_test_is_exact(self, key):
-        patch_exact(self.adapter_name, key)
+        check_patch_exact(self.adapter_name, key)
 
     @pytest.mark.parametrize("key", ["plate-prescribed", "box-prescribed"])
     def test_renumbered_nodes_keep_their_displacements(self, key):

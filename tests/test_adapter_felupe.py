@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import framework_checks as checks
 import pytest
+from test_adapters_crosscheck import skip_unless_available
 
-checks.skip_unless_available("felupe")
+skip_unless_available("felupe")
 
 from adapters import felupe_adapter  # noqa: E402 (after the skip: nothing to test without FElupe)
 

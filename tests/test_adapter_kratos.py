@@ -10,12 +10,13 @@ import sys
 
 import numpy as np
 import pytest
-from framework_adapter_checks import FrameworkContract, moved_node, skip_unless_available
+from framework_adapter_checks import FrameworkContract, moved_node
 from test_adapters_crosscheck import (
     assert_agrees,
     iterative_bounds,
     problem_named,
     reference_solution,
+    skip_unless_available,
 )
 
 from adapters import get_adapter

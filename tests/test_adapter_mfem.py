@@ -4,8 +4,8 @@ to round-off and iterative within its rtol bound, the patch tests exact, node or
 from __future__ import annotations
 
 import pytest
-from framework_adapter_checks import FrameworkContract, moved_node, skip_unless_available
-from test_adapters_crosscheck import problem_named
+from framework_adapter_checks import FrameworkContract, moved_node
+from test_adapters_crosscheck import problem_named, skip_unless_available
 
 ADAPTER = "mfem"
 skip_unless_available(ADAPTER)

@@ -6,8 +6,9 @@ from __future__ import annotations
 import framework_checks as checks
 import numpy as np
 import pytest
+from test_adapters_crosscheck import skip_unless_available
 
-checks.skip_unless_available("nutils")
+skip_unless_available("nutils")
 
 from adapters import get_adapter, nutils_adapter  # noqa: E402 (after the skip: nothing to test without Nutils)
 

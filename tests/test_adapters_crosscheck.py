@@ -222,3 +222,27 @@ def check_renumbered(adapter_name: str, key: str) -> None:
     assert difference <= ROUND_OFF * scale
     assert np.abs(solution.reactions[new_of_old] - original.reactions).max() <= ROUND_OFF * np.abs(
         original.reactions).max()
+
+
+# -- shared by the framework adapters' test modules --------------------------------------
+
+def skip_unless_available(adapter_name: str) -> None:
+    """Skip the calling module, with the import error, when the framework is not here."""
+    ok, reason = get_adapter(adapter_name).available()
+    if not ok:
+        pytest.skip(reason, allow_module_level=True)
+
+
+#: P1 contains linear fields: a direct solve of the small, well-conditioned patch systems
+#: reproduces the exact field to rounding (as test_reference_patch holds the oracle).
+PATCH_ROUND_OFF = 1e-12
+
+
+def check_patch_exact(adapter_name: str, key: str) -> None:
+    """The adapter's displacement equals the patch case's exact linear field at every node."""
+    problem = problem_named(key)
+    solution = solve_or_skip(adapter_name, problem, {"solver": "direct"})
+    exact = problem.exact.displacement(problem.mesh.points)
+    error = np.abs(solution.displacement - exact).max() / np.abs(exact).max()
+    assert error <= PATCH_ROUND_OFF, (f"{adapter_name} on {key}: {error:.2e} "
+                                      f"from the exact linear field")
