@@ -7,7 +7,6 @@ checks (with the per-case check declarations in cases/checks.py) and report.
 
 from __future__ import annotations
 
-import re
 import shutil
 import sys
 import time
@@ -129,10 +128,9 @@ def case_file_baseline_roots(selection: Selection) -> dict[str, tuple[Path, str]
     """A case file's baselines live beside it, in ``<its folder>/baselines/<file name>.json``
     (``plate.toml.json``): they belong to the user's benchmark, not to femcheck's own
     ``baselines/``, and a file name is unique in its folder whatever else the run holds."""
-    from femcheck.runner import case_file_labels
+    from femcheck.runner import case_file_labels, file_name_safe
 
-    return {label: (Path(path).resolve().parent / "baselines",
-                    re.sub(r"[^A-Za-z0-9_.-]", "_", Path(path).name).lstrip("._-") or "case")
+    return {label: (Path(path).resolve().parent / "baselines", file_name_safe(Path(path).name))
             for label, path in zip(case_file_labels(selection.case_files), selection.case_files)}
 
 

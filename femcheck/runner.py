@@ -107,13 +107,18 @@ def case_file_labels(paths: list[str]) -> list[str]:
     """
     resolved = [Path(path).resolve() for path in paths]
     for depth in range(max((len(path.parts) for path in resolved), default=1)):
-        labels = ["-".join([*path.parent.parts[len(path.parent.parts) - depth:], path.stem])
-                  if depth else path.stem for path in resolved]
-        labels = [re.sub(r"[^A-Za-z0-9_.-]", "_", label.lstrip("/")).lstrip("._-") or "case"
-                  for label in labels]
+        labels = [file_name_safe("-".join([*path.parent.parts[len(path.parent.parts) - depth:],
+                                           path.stem]))
+                  for path in resolved]
         if len(set(labels)) == len(labels):
             return labels
     raise ValueError(f"case files given twice: {[str(path) for path in resolved]}")
+
+
+def file_name_safe(text: str) -> str:
+    """``text`` as a report or baseline file name: characters outside [A-Za-z0-9_.-] become
+    ``_``, and it starts with a letter or digit (contracts.checks.CASE_NAME)."""
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", text).lstrip("._-") or "case"
 
 
 def solve_all(
