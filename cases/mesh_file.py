@@ -53,7 +53,17 @@ from cases.expressions import CONSTANTS, COORDINATES, FUNCTIONS
 from cases.meshes import node_at, orient
 from cases.registry import CaseError, build, case, is_number
 from contracts.geometry import boundary_facets
-from contracts.problem import BodyForce, Dirichlet, Material, Mesh, Probe, Problem, Traction
+from contracts.point_location import PointOutsideMesh, locate_point
+from contracts.problem import (
+    TENSOR_COMPONENTS,
+    BodyForce,
+    Dirichlet,
+    Material,
+    Mesh,
+    Probe,
+    Problem,
+    Traction,
+)
 from contracts.reference_values import AT_EXTRAPOLATED, AT_FINEST, ReferenceValue
 
 DOMAIN = {3: "tetra", 2: "triangle"}
@@ -174,7 +184,13 @@ TRACTION_KEYS = {
 PROBE_KEYS = {
     "node": Key("a node index (integer ≥ 0)", lambda v: _integer(v) and v >= 0),
     "point": Key("coordinates, a list of numbers", _list_of(_finite)),
-    "component": Key("a component index (integer, 0 = x, 1 = y, 2 = z)", _integer),
+    "component": Key('a component: an index (0 = x, 1 = y, 2 = z) for a displacement, '
+                     '"xx", "yy", "xy", ... or "von_mises" for a strain or stress',
+                     lambda v: _integer(v) or _name(v)),
+    "quantity": Key('"displacement", "strain" or "stress"',
+                    lambda v: v in ("displacement", "strain", "stress")),
+    "average": Key('"nodal" (interpolated nodal averages) or "element" (the element holding '
+                   'the point)', lambda v: v in ("nodal", "element")),
     **PUBLISHED_KEYS,
 }
 # Keys a user may reasonably try that the format does not have, with what to write instead.
@@ -513,17 +529,39 @@ def _probe(name: str, item: dict, mesh: Mesh, renumber: np.ndarray, path: Path) 
                                 f"{DOMAIN[mesh.dim]} (the file has nodes 0..{len(renumber) - 1}); "
                                 f"got {_found(node)}")
         node = int(renumber[node])
-    else:
-        point = _vector(item["point"], mesh.dim, path, f"{where}.point")
-        try:
-            node = node_at(mesh.points, point)
-        except ValueError as error:
-            raise CaseFileError(path, f"{where}.point", str(error)) from None
+    quantity = item.get("quantity", "displacement")
     component = item.get("component", 0)
-    if not 0 <= component < mesh.dim:
-        raise CaseFileError(path, f"{where}.component", f"expected a component index in "
-                            f"0..{mesh.dim - 1} (the mesh is {mesh.dim}D); got {_found(component)}")
-    return Probe(node, component)
+    point = None
+    if "point" in item:
+        point = _vector(item["point"], mesh.dim, path, f"{where}.point")
+        try:  # at a node, a displacement probe reads that node's dof
+            node = node_at(mesh.points, point)
+            point = None if quantity == "displacement" else point
+        except ValueError as error:
+            node = None
+            try:
+                locate_point(mesh.points, mesh.cells, point)
+            except PointOutsideMesh:
+                raise CaseFileError(path, f"{where}.point", f"{error}, and no "
+                                    f"{DOMAIN[mesh.dim]} holds it") from None
+        if point is not None:
+            node = None
+    if quantity == "displacement":
+        if not _integer(component) or not 0 <= component < mesh.dim:
+            raise CaseFileError(path, f"{where}.component", f"expected a component index in "
+                                f"0..{mesh.dim - 1} (the mesh is {mesh.dim}D); got "
+                                f"{_found(component)}")
+    elif component not in (*TENSOR_COMPONENTS[mesh.dim], "von_mises", "yx", "zx", "zy"):
+        raise CaseFileError(path, f"{where}.component", f"expected one of "
+                            f"{list(TENSOR_COMPONENTS[mesh.dim])} (or \"von_mises\" for a "
+                            f"stress) for a {quantity} in {mesh.dim}D; got {_found(component)}")
+    if quantity == "strain" and component == "von_mises":
+        raise CaseFileError(path, f"{where}.component", "von_mises is a stress component")
+    if "average" in item and quantity == "displacement":
+        raise CaseFileError(path, f"{where}.average", "only for a strain or stress probe")
+    return Probe(node=node, component=component, quantity=quantity,
+                 point=None if point is None else tuple(point),
+                 average=item.get("average", "nodal"))
 
 
 def _constant(value: float | str, description: dict, path: Path, where: str) -> float:

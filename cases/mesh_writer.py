@@ -10,8 +10,9 @@ import numpy as np
 
 
 def write_gmsh(path: Path, points: np.ndarray, cells: np.ndarray,
-               groups: dict[str, np.ndarray]) -> None:
-    """Cells (triangles or tetrahedra) and named facet groups as gmsh physical groups."""
+               groups: dict[str, np.ndarray], binary: bool = False) -> None:
+    """Cells (triangles or tetrahedra) and named facet groups as gmsh physical groups
+    (``binary``: gmsh's binary form, about half the size of the text)."""
     dim = cells.shape[1] - 1
     facet_type, cell_type = {2: ("line", "triangle"), 3: ("triangle", "tetra")}[dim]
     blocks, physical, field_data = [(cell_type, cells)], [np.full(len(cells), 1)], {}
@@ -26,4 +27,4 @@ def write_gmsh(path: Path, points: np.ndarray, cells: np.ndarray,
                                                   "gmsh:geometrical": physical},
                        field_data=field_data)
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    meshio.write(path, mesh, file_format="gmsh22", binary=False)
+    meshio.write(path, mesh, file_format="gmsh22", binary=binary)

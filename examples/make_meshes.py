@@ -73,7 +73,8 @@ def nafems_le1(level: int, folder: Path = HERE) -> None:
 
     points, cells, sides = mapped_quadrilateral(n_r, 2 * n_r, corner)
     groups = {"inner": sides["s0"], "outer": sides["s1"], "ab": sides["t0"], "cd": sides["t1"]}
-    write_gmsh(folder / "nafems_le1" / f"le1_{level}.msh", points, cells, groups)
+    # binary: the finest levels are 1e4-1e5 nodes (the stress at D converges at order 1)
+    write_gmsh(folder / "nafems_le1" / f"le1_{level}.msh", points, cells, groups, binary=True)
 
 
 def timoshenko_cantilever(level: int, folder: Path = HERE) -> None:
@@ -119,7 +120,7 @@ def main(folder: Path = HERE) -> None:
     for level in range(5):
         lame_cylinder(level, folder)
         timoshenko_cantilever(level, folder)
-    for level in range(4):
+    for level in range(6):
         nafems_le1(level, folder)
     macneal_harder_patch(folder)
 
