@@ -25,7 +25,7 @@ from contracts.solution import Solution
 
 from .assembled_system import check_node_coordinates, condensed, linear_system, solution_of
 from .base import Adapter, distribution_version, module_available
-from .material import thickness
+from .lame import thickness
 from .node_major import FrameworkMatrices, OwnMatrices
 from .skfem_adapter import node_blocks, solve_cg_amg, solve_direct
 

@@ -31,7 +31,7 @@ from .assembled_system import (
     solution_of,
 )
 from .base import Adapter, module_available
-from .material import lame_parameters, thickness
+from .lame import lame_parameters, thickness
 from .mesh_maps import locate_facets
 from .node_major import FrameworkMatrices, OwnMatrices
 from .quiet import captured_stdout

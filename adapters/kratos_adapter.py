@@ -35,7 +35,7 @@ from .assembled_system import (
     solution_of,
 )
 from .base import Adapter, distribution_version, module_available
-from .material import thickness
+from .lame import thickness
 from .node_major import FrameworkMatrices, OwnMatrices
 from .quiet import captured_stdout
 

@@ -32,7 +32,7 @@ from .assembled_system import (
     solution_of,
 )
 from .base import Adapter, distribution_version, module_available
-from .material import lame_parameters, thickness
+from .lame import lame_parameters, thickness
 from .node_major import FrameworkMatrices, OwnMatrices
 
 #: restarts of CG when its (preconditioned-norm) stop left the true residual above rtol

@@ -26,7 +26,7 @@ from contracts.solution import Solution, SolverInfo
 
 from .assembled_system import condensed, linear_system, relative_residual, solution_of
 from .base import Adapter, distribution_version, module_available
-from .material import lame_parameters, thickness
+from .lame import lame_parameters, thickness
 from .mesh_maps import locate_facets
 from .node_major import FrameworkMatrices, OwnMatrices
 

@@ -22,7 +22,7 @@ from contracts.solution import Solution, SolverInfo
 
 from .assembled_system import LinearSystem, relative_residual, solution_of
 from .base import Adapter, library_versions, module_available
-from .material import lame_parameters, thickness
+from .lame import lame_parameters, thickness
 from .mesh_maps import locate_facets
 from .node_major import constrained_in_node_major, in_node_major, row_sum_lumping, viscous_problem
 

@@ -21,7 +21,7 @@ from contracts.solution import LoadStep, Solution, SolverInfo, failed, newton_or
 from contracts.solver_choice import NEWTON_RTOL
 
 from .base import library_versions
-from .material import lame_parameters, thickness
+from .lame import lame_parameters, thickness
 
 #: P1 gradients are constant per cell, so ψ, P and dP are too: one point integrates them
 #: exactly (the loads, P1 × P1, keep the linear adapter's order 2)

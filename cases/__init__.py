@@ -26,8 +26,8 @@ from cases import (  # noqa: F401
     manufactured,
     mesh_file,
     patch,
+    slide_tetrahedron,
     square,
-    tetrahedron,
 )
 from cases.mesh_file import load_case
 from cases.registry import (

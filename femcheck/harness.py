@@ -2,7 +2,7 @@
 
 ``run_suite`` is what ``femcheck run`` does. The pieces it strings together live in their
 own modules: runner (solves, isolated and cached), compare, convergence, diagnosis,
-checks (with the per-case check declarations in cases/checks.py) and report.
+checks (with the per-case check declarations in cases/case_checks.py) and report.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 Checks come from four places, each labelled with its source:
 - oracle: each non-oracle adapter's displacement and strain energy against the oracle's
   on the identical mesh (tolerance by solver kind, ``oracle_tolerance``);
-- analytic: the case's own declarations in cases/checks.py (patch-test exactness,
+- analytic: the case's own declarations in cases/case_checks.py (patch-test exactness,
   convergence orders, equilibrium);
 - baseline: energies and probes against baselines/<case>.json (non-regression);
 - run: an adapter that failed or timed out is itself a failed check (a skip is not).
@@ -78,7 +78,7 @@ def _status_checks(rows: list[ResultRow]) -> list[CheckRecord]:
 
 
 def _declared_checks(rows: list[ResultRow]) -> list[CheckRecord]:
-    from cases.checks import CASE_CHECKS, COMMON_CHECKS
+    from cases.case_checks import CASE_CHECKS, COMMON_CHECKS
 
     records = []
     for (case, adapter), group in group_rows(rows, "case", "adapter").items():
@@ -136,7 +136,7 @@ def _baseline_checks(rows: list[ResultRow], root: Path, update: bool,
     largest nodal displacement of its own solution, so a probe that is zero by symmetry
     is not judged on round-off — and the floor scales with the problem's units.
     """
-    from cases.checks import BASELINE_QUANTITIES
+    from cases.case_checks import BASELINE_QUANTITIES
 
     base = tolerance("baseline")
     records = []

@@ -20,7 +20,7 @@ import scipy.linalg
 import scipy.sparse.linalg as spla
 
 from contracts.problem import Problem
-from contracts.rigid_modes import rigid_body_modes
+from contracts.rigid_modes import free_rigid_body_motions
 from reference.dynamics import dynamic_system
 
 #: Above this many free dofs the dense damped eigenproblem (2n × 2n) is refused.
@@ -59,11 +59,16 @@ def natural_frequencies(problem: Problem, n_modes: int = 6, mass: str = "consist
                          "(the number of free dofs)")
     if not (np.isfinite(sigma) and sigma <= 0):
         raise ValueError(f"sigma = {sigma!r} must be ≤ 0 (a shift below the spectrum)")
-    n_rigid = _free_rigid_motions(problem, system.constrained) if sigma == 0 else 0
-    if n_rigid:
-        raise ValueError(f"the Dirichlet conditions leave {n_rigid} rigid-body motion(s) "
-                         "free, so K_ff is singular at sigma = 0 (the body is free to move "
-                         "rigidly); pass sigma < 0")
+    if sigma == 0:
+        constrained = system.constrained
+        _, free_motions = free_rigid_body_motions(problem.mesh.points, problem.mesh.cells,
+                                                  constrained // system.dim,
+                                                  constrained % system.dim)
+        if free_motions:
+            motions = "; ".join(", ".join(words) for words in free_motions.values())
+            raise ValueError(f"the Dirichlet conditions leave rigid-body motions free "
+                             f"({motions}), so K_ff is singular at sigma = 0 (the body is "
+                             "free to move rigidly); pass sigma < 0")
     K = system.K[free][:, free].tocsc()
     M = system.M[free][:, free].tocsc()
     try:
@@ -88,14 +93,6 @@ def natural_frequencies(problem: Problem, n_modes: int = 6, mass: str = "consist
     shapes[:, free] = vectors.T
     return Modes(omega=np.sqrt(np.clip(values, 0.0, None)),
                  shapes=shapes.reshape(n_modes, system.n_nodes, system.dim), mass=mass)
-
-
-def _free_rigid_motions(problem: Problem, constrained: np.ndarray) -> int:
-    """How many independent rigid-body motions satisfy every (homogeneous) Dirichlet condition."""
-    rigid = rigid_body_modes(problem.mesh.points)
-    if constrained.size == 0:
-        return rigid.shape[1]
-    return rigid.shape[1] - int(np.linalg.matrix_rank(rigid[constrained]))
 
 
 def damped_eigenvalues(problem: Problem, mass: str = "consistent",

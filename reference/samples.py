@@ -12,17 +12,8 @@ from itertools import permutations
 
 import numpy as np
 
-from contracts.geometry import signed_measures
+from contracts.geometry import boundary_facets, signed_measures
 from contracts.problem import Mesh
-
-
-def boundary_facets(cells: np.ndarray) -> np.ndarray:
-    """Facets that belong to exactly one cell, (n_facets, dim) node indices."""
-    n_vertices = cells.shape[1]
-    faces = np.concatenate([np.delete(cells, i, axis=1) for i in range(n_vertices)])
-    _, inverse, counts = np.unique(np.sort(faces, axis=1), axis=0,
-                                        return_inverse=True, return_counts=True)
-    return faces[counts[inverse.ravel()] == 1]
 
 
 def _grid(shape: tuple[int, ...], lengths: tuple[float, ...]) -> np.ndarray:

@@ -11,7 +11,7 @@ import pytest
 from adapter_problems import box, plate
 
 from adapters import ADAPTERS, get_adapter
-from adapters.material import lame_parameters
+from adapters.lame import lame_parameters
 from adapters.mesh_maps import locate_facets
 from contracts.problem import Material
 from contracts.rigid_modes import rigid_body_modes

@@ -4,8 +4,8 @@ The straightforward assembly kept here sums the dense element matrices of the te
 slide_element_matrices (J^λ = PᵀLP, J^μ = PᵀMP by explicit products, as on the slides)
 into a dense matrix with np.add.at: no node pairs, no cache, no block tricks. The two
 share only the gradients (tested against the ETH D_m⁻¹ form in test_reference_elements).
-scikit-fem's assembly is a second, independent check. No timing here: benchmarks/assembly.py
-measures.
+scikit-fem's assembly is a second, independent check. No timing here:
+benchmarks/stiffness_assembly.py measures.
 """
 
 from __future__ import annotations

@@ -220,12 +220,14 @@ CATALOGUE += [
     misbehaving("NoneAdapter", "NoneType"),
     misbehaving("DictAdapter", "dict"),
     misbehaving("RaisingSolveAdapter", "RuntimeError"),
+    # --timeout 10: it also bounds the reference's own solve in the same run (child start-up
+    # up to ~6 s on a loaded machine); the hang is cut at 10 s either way.
     BadInput("adapter-hangs-in-solve",
-             SQUARE + ("--adapters", f"reference,{FAULTS}:HangingSolveAdapter", "--timeout", "4"),
+             SQUARE + ("--adapters", f"reference,{FAULTS}:HangingSolveAdapter", "--timeout", "10"),
              EXIT_FAIL, "timed out"),
     BadInput("adapter-hangs-in-available",
              SQUARE + ("--adapters", f"reference,{FAULTS}:HangingAvailableAdapter",
-                       "--timeout", "4"), EXIT_FAIL, "available()"),
+                       "--timeout", "10"), EXIT_FAIL, "available()"),
     BadInput("adapter-module-missing", SQUARE + ("--adapters", "reference,no_such_module:Adapter"),
              EXIT_USAGE, "no_such_module"),
     BadInput("adapter-class-missing", SQUARE + ("--adapters", f"reference,{FAULTS}:NoSuchClass"),

@@ -34,7 +34,7 @@ def test_the_help_example_passes_and_names_the_levels_it_fitted(tmp_path, cache)
     status, orders = run_example(arguments, tmp_path, cache)
     assert status == EXIT_PASS
     assert orders and all(c["passed"] for c in orders)
-    for check in orders:  # rates 1.94, 1.98 at levels 2-4 (cases/checks.py): all three used
+    for check in orders:  # rates 1.94, 1.98 at levels 2-4 (cases/case_checks.py): all three used
         assert "fitted over levels 2,3,4" in check["reason"], check["reason"]
 
 

@@ -230,7 +230,10 @@ def test_an_interrupt_ends_the_harness_its_children_and_their_folders(tmp_path, 
 
 def test_hanging_available_and_can_solve_are_failures_after_the_timeout(tmp_path):
     adapters = f"reference,{FAULTS}:HangingAvailableAdapter,{FAULTS}:HangingCanSolveAdapter"
-    harness = _femcheck(tmp_path, adapters, "--timeout", "3")
+    # 10 s, not less: the same timeout bounds the reference's own isolated solve, whose
+    # child start-up (imports, Problem) takes 1-2 s quiet and up to ~6 s on a loaded 2-core
+    # machine; the hangs themselves are still cut at 10 s.
+    harness = _femcheck(tmp_path, adapters, "--timeout", "10")
     try:
         stdout, stderr = harness.communicate(timeout=90)  # it used to hang for ever
     finally:
@@ -239,9 +242,10 @@ def test_hanging_available_and_can_solve_are_failures_after_the_timeout(tmp_path
     rows = pd.read_csv(tmp_path / "report" / "results.csv").set_index("adapter")
     assert rows.loc["reference", "status"] == "ok"
     hung = rows.loc[f"{FAULTS}:HangingAvailableAdapter"]
-    assert hung["status"] == "timeout" and "available() did not return within 3 s" in hung["reason"]
+    assert hung["status"] == "timeout"
+    assert "available() did not return within 10 s" in hung["reason"]
     hung = rows.loc[f"{FAULTS}:HangingCanSolveAdapter"]
-    assert hung["status"] == "timeout" and "timed out after 3 s" in hung["reason"]
+    assert hung["status"] == "timeout" and "timed out after 10 s" in hung["reason"]
     for pid in (tmp_path / "pids").read_text().split():
         assert not _alive(int(pid))  # each hanging call was killed, not left behind
     assert list((tmp_path / "tmp").glob("femcheck-*")) == []

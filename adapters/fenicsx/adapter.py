@@ -30,7 +30,7 @@ from contracts.rigid_modes import rigid_body_modes
 from contracts.solution import Solution, SolverInfo, peak_memory_mb
 
 from ..base import Adapter, module_available
-from ..material import lame_parameters, thickness
+from ..lame import lame_parameters, thickness
 from ..mesh_maps import locate_facets
 from .gather import in_input_order
 

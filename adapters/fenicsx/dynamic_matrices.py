@@ -21,7 +21,7 @@ import scipy.sparse as sp
 from contracts.dynamic_system import DynamicSystem, check_mass_kind, damping_constants
 from contracts.problem import Problem
 
-from ..material import thickness
+from ..lame import thickness
 from ..node_major import constrained_in_node_major, in_node_major, row_sum_lumping, viscous_problem
 from .adapter import FenicsxAdapter, FenicsxRun
 

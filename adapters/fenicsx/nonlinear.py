@@ -17,7 +17,7 @@ import numpy as np
 from contracts.solution import LoadStep, Solution, SolverInfo, failed, newton_order
 from contracts.solver_choice import NEWTON_RTOL
 
-from ..material import lame_parameters, thickness
+from ..lame import lame_parameters, thickness
 from .gather import in_input_order
 
 MAX_ITERATIONS = 50

@@ -3,14 +3,19 @@
 - ``kinematics``: F = D_s D_m⁻¹, the Green and Cauchy strains;
 - ``energies``: ψ, P = ∂ψ/∂F and A = ∂²ψ/∂F² of the linear, St. Venant–Kirchhoff and
   Neo-Hookean laws (2D plane strain and 3D);
-- ``assembly``: U, ∇U and ∇²U of the whole body (the tangent through reference.sparsity);
+- ``energy_assembly``: U, ∇U and ∇²U of the whole body (the tangent through reference.sparsity);
 - ``newton``: Newton's method on the total energy, descent line search, load stepping;
-- ``solve``: ``solve_nonlinear(problem) -> Solution`` with the equilibrium of every step.
+- ``hyperelastic_solve``: ``solve_nonlinear(problem) -> Solution`` with the equilibrium of
+  every step.
 """
 
-from reference.nonlinear.assembly import HyperelasticBody, InvertedElement, hyperelastic_body
+from reference.nonlinear.energy_assembly import (
+    HyperelasticBody,
+    InvertedElement,
+    hyperelastic_body,
+)
+from reference.nonlinear.hyperelastic_solve import solve_nonlinear
 from reference.nonlinear.newton import NewtonFailure, NewtonSettings
-from reference.nonlinear.solve import solve_nonlinear
 
 __all__ = ["HyperelasticBody", "InvertedElement", "NewtonFailure", "NewtonSettings",
            "hyperelastic_body", "solve_nonlinear"]

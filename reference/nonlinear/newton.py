@@ -29,7 +29,7 @@ import scipy.sparse.linalg as spla
 
 from contracts.solution import newton_order
 from contracts.solver_choice import NEWTON_RTOL
-from reference.nonlinear.assembly import HyperelasticBody, InvertedElement, raise_if_inverted
+from reference.nonlinear.energy_assembly import HyperelasticBody, InvertedElement, raise_if_inverted
 
 #: below this relative size a change of Π is round-off, not a decrease (10⁴ ulp)
 ENERGY_ROUND_OFF = 1e4 * np.finfo(float).eps

@@ -19,7 +19,7 @@ from contracts.problem import Problem
 from contracts.solution import LoadStep, Solution, SolverInfo, peak_memory_mb
 from contracts.validation import checked_load_steps, constrained_dofs
 from reference.loads import external_force
-from reference.nonlinear.assembly import hyperelastic_body
+from reference.nonlinear.energy_assembly import hyperelastic_body
 from reference.nonlinear.newton import LoadPath, NewtonSettings, solve_load_steps
 
 

@@ -1,6 +1,6 @@
 """Time the stiffness assembly of P1 elasticity side by side: the oracle, scikit-fem, dolfinx.
 
-Run (from /work/main):  .venv/bin/python benchmarks/assembly.py [--n 40] [--repeats 3]
+Run (from /work/main):  .venv/bin/python benchmarks/stiffness_assembly.py [--n 40] [--repeats 3]
 
 The mesh is the unit cube of n³ cubes × 6 Kuhn tetrahedra (cases.meshes.box; n = 40 gives
 384,000 tetrahedra and 206,763 dofs), built once; every framework assembles K of the same
