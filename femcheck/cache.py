@@ -43,7 +43,7 @@ PROJECT_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CACHE_DIR = PROJECT_ROOT / ".cache" / "results"
 
 # The code the error norms are computed by (reference.errors and what it uses).
-_NORM_SOURCES = ("reference", "contracts")
+_NORM_SOURCES = ("reference", "contracts", "femcheck/norms_by_difference.py")
 
 
 # ---------------------------------------------------------------- content hashing

@@ -193,6 +193,7 @@ def run_suite(
     quiet: bool = False,
     fit_levels: int | None = None,
     built: Mapping[str, Problem] | None = None,
+    analyse_while_solving: bool = True,
 ) -> tuple[RunResult, Path]:
     """Run ``selection`` end to end and write the report; returns (result, index.md).
 
@@ -202,6 +203,9 @@ def run_suite(
     ``update_baselines``) and the
     number of finest levels an observed order is fitted on (``fit_levels``, all when None).
     ``built``: Problems the caller built already, by ``runner.spec_key`` (not built again).
+    ``analyse_while_solving``: each case level's rows and nodal files are made in a thread as
+    soon as its last adapter is solved, while later levels solve (the result is the same
+    either way: each level's analysis depends on that level alone).
     """
     from contracts.checks import DEFAULT_BASELINE_DIR
     from femcheck.published_checks import published_checks
@@ -225,25 +229,51 @@ def run_suite(
         phases[name] = time.perf_counter() - mark
         mark = time.perf_counter()
 
-    runs = solve_all(selection, cache, progress, built)
-    phase("solve")
-    rows = [row for run in runs for row in analyse_run(run, cache)]
-    convergence = convergence_studies(rows, fit_levels)
-    phase("analysis")
-    checks = evaluate_checks(runs, rows, baseline_dir or DEFAULT_BASELINE_DIR, update_baselines,
-                             None if baseline_dir else case_file_baseline_roots(selection))
-    # published values are judged against the rows and the GCI studies' Richardson values
-    checks += published_checks(runs, [row.as_flat_dict() for row in rows], convergence)
-    diagnose_differences(runs, rows, checks)
-    phase("checks and diagnosis")
-    versions = versions_read.result()
-    env = ({"femcheck": environment.femcheck_version(), "command": shlex.join(sys.argv)}
-           | environment.machine() | {f"version {k}": v for k, v in versions.items()})
-    duration = time.perf_counter() - started
-    result = RunResult(selection, runs, rows, convergence, checks, env, duration, phases)
-    from femcheck.run_report import write_report
+    from femcheck.run_report import stage_report_folder, write_nodal_level, write_report
 
-    index = write_report(result, Path(report_dir), cache)
+    # the nodal files go straight into the report's staging folder, level by level
+    nodal = stage_report_folder(Path(report_dir)) / "nodal" if analyse_while_solving else None
+    analyser = ThreadPoolExecutor(1, thread_name_prefix="femcheck-analysis")
+    analysed = {}  # id(run) → the future of its rows
+
+    def analyse_level(run: CaseLevel) -> list[ResultRow]:
+        rows = analyse_run(run, cache)
+        if nodal is not None:
+            nodal.mkdir(exist_ok=True)
+            write_nodal_level(run, nodal)
+        return rows
+
+    def level_solved(run: CaseLevel) -> None:
+        analysed[id(run)] = analyser.submit(analyse_level, run)
+
+    try:
+        runs = solve_all(selection, cache, progress, built,
+                         level_solved if analyse_while_solving else None)
+        phase("solve")
+        rows = [row for run in runs for row in (analysed.pop(id(run)).result()
+                                                 if id(run) in analysed else analyse_level(run))]
+        convergence = convergence_studies(rows, fit_levels)
+        phase("analysis")
+        checks = evaluate_checks(runs, rows, baseline_dir or DEFAULT_BASELINE_DIR,
+                                 update_baselines,
+                                 None if baseline_dir else case_file_baseline_roots(selection))
+        # published values are judged against the rows and the GCI studies' Richardson values
+        checks += published_checks(runs, [row.as_flat_dict() for row in rows], convergence)
+        diagnose_differences(runs, rows, checks)
+        phase("checks and diagnosis")
+        versions = versions_read.result()
+        env = ({"femcheck": environment.femcheck_version(), "command": shlex.join(sys.argv)}
+               | environment.machine() | {f"version {k}": v for k, v in versions.items()})
+        duration = time.perf_counter() - started
+        result = RunResult(selection, runs, rows, convergence, checks, env, duration, phases)
+        index = write_report(result, Path(report_dir), cache, nodal_written=nodal is not None)
+    except BaseException:  # an interrupted or failed run leaves no staging folder behind
+        analyser.shutdown(wait=True, cancel_futures=True)  # nothing is written after this
+        if nodal is not None:
+            shutil.rmtree(nodal.parent, ignore_errors=True)
+        raise
+    finally:
+        analyser.shutdown(wait=True, cancel_futures=True)
     return result, index
 
 

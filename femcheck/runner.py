@@ -175,6 +175,7 @@ def solve_all(
     cache: ResultCache,
     progress: Callable[[str], None] = lambda message: None,
     built: Mapping[str, Problem] | None = None,
+    on_solved: Callable[[CaseLevel], None] | None = None,
 ) -> list[CaseLevel]:
     """Solve every (case, level, adapter) of the selection; never raises for one of them.
 
@@ -185,7 +186,9 @@ def solve_all(
     warm worker starts while the runs before it are solved. The runs come back in the
     planned order whatever order they finish in: the result does not depend on the jobs.
     ``built`` holds Problems built already (by ``spec_key``: the CLI validates the coarsest
-    levels and case files before the run), which are not built again.
+    levels and case files before the run), which are not built again. ``on_solved(run)`` is
+    called here, once per case level, as soon as every adapter's Solution of it is in (so
+    the harness can analyse it while later levels are solved).
     """
     from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
@@ -208,11 +211,20 @@ def solve_all(
     pending: set = set()
     executor = ThreadPoolExecutor(max_workers=selection.jobs, thread_name_prefix="femcheck-solve")
 
+    announced = 0  # the runs before this one have been passed to on_solved
+
     def collect(timeout: float | None) -> None:
-        nonlocal pending
+        nonlocal pending, announced
         finished, pending = wait(pending, timeout=timeout, return_when=FIRST_COMPLETED)
         for future in finished:
             report(*future.result())
+        if on_solved is None:
+            return
+        for run in runs[announced:]:  # in planned order: a level waits for the ones before
+            if any(solution is None for solution in run.solutions.values()):
+                break
+            on_solved(run)
+            announced += 1
 
     try:
         _probe_availability(selection.adapters, executor)
@@ -247,6 +259,7 @@ def solve_all(
             collect(timeout=0)
         while pending:
             collect(timeout=None)
+        collect(timeout=0)  # the last levels, when nothing was left to wait for
     finally:
         backend.close()  # ends every worker, running ones included (Ctrl-C, SIGTERM)
         executor.shutdown(wait=True, cancel_futures=True)
@@ -329,12 +342,14 @@ def analyse_run(run: CaseLevel, cache: ResultCache | None = None) -> list[Result
     solution key, the displacement, the exact solution and the norm code) and intact.
     """
     from femcheck.compare import compare_solutions
+    from femcheck.norms_by_difference import DifferenceNorms
     from femcheck.probe_values import exact_probe_value, probe_value
 
     problem = run.problem
     oracle = run.solutions.get(ORACLE)
     rows = []
     samples = None  # the exact solution at the quadrature points, shared by every adapter
+    nearby = None  # the oracle's error moments: a framework's norms from its difference
     for name, solution in run.solutions.items():
         row = _base_row(run, name, solution)
         rows.append(row)
@@ -367,7 +382,10 @@ def analyse_run(run: CaseLevel, cache: ResultCache | None = None) -> list[Result
             from reference.errors import ExactSamples
 
             samples = samples or ExactSamples(problem)  # evaluated once, for every adapter
-            row.errors = _error_norms(problem, u, solution, cache, samples)
+            if nearby is None and oracle is not None and oracle.ok:
+                nearby = DifferenceNorms(problem, oracle.displacement, samples)
+            row.errors = _error_norms(problem, u, solution, cache, samples, nearby,
+                                      name == ORACLE)
         for probe_name, probe in problem.probes.items():  # u, ε or σ at nodes or points
             row.probes[probe_name] = ProbeValue(probe_value(problem, probe, u),
                                                 exact_probe_value(problem, probe))
@@ -375,14 +393,19 @@ def analyse_run(run: CaseLevel, cache: ResultCache | None = None) -> list[Result
 
 
 def _error_norms(problem: Problem, u: np.ndarray, solution: Solution,
-                 cache: ResultCache | None, samples=None) -> dict[str, NormError]:
+                 cache: ResultCache | None, samples=None, nearby=None,
+                 is_oracle: bool = False) -> dict[str, NormError]:
     """The displacement's error in each norm (``reference.errors``), cached by ``norms_key``;
-    ``samples``: the Problem's ``reference.errors.ExactSamples``, shared by its adapters."""
+    ``samples``: the Problem's ``reference.errors.ExactSamples``, shared by its adapters;
+    ``nearby``: the oracle's ``DifferenceNorms`` (femcheck.norms_by_difference): the oracle's
+    own norms, and a framework's from its difference to the oracle when that is accurate."""
     from reference.errors import error_norms
 
     cached = cache is not None and cache.enabled
     key = norms_key(solution.extra.get("cache_key", ""), problem, u) if cached else ""
     norms = cache.get_derived(key, "error_norms") if cached else None
+    if norms is None and nearby is not None:
+        norms = nearby.oracle_norms() if is_oracle else nearby.error_norms(u)
     if norms is None:
         norms = error_norms(problem, u, samples=samples)
         if cached:

@@ -26,24 +26,26 @@ from femcheck.runner import RunResult
 
 from .baseline_diff import write_baseline_diffs
 from .junit import write_junit
-from .nodal import write_nodal_results
+from .nodal import write_nodal_level, write_nodal_results
 from .run_figures import write_plots
 from .run_page import verdict_line, write_page
 from .staging import publish_report_folder, stage_report_folder
 
 
-def write_report(result: RunResult, folder: Path, cache: ResultCache | None = None) -> Path:
+def write_report(result: RunResult, folder: Path, cache: ResultCache | None = None,
+                 nodal_written: bool = False) -> Path:
     """Write every report file into ``folder``; returns the path of index.md.
 
     Everything is written into a staging folder (``stage_report_folder``) that is renamed
     to ``folder`` once complete; a failure removes the staging folder and leaves any
     earlier report untouched. Plots already drawn from the same data are copied from
-    ``cache`` (none kept without one).
+    ``cache`` (none kept without one). ``nodal_written``: the staging folder's nodal/
+    holds every level's files already (the harness writes them while solving).
     """
     folder = Path(folder)
     staging = stage_report_folder(folder)
     try:
-        write_report_files(result, staging, cache)
+        write_report_files(result, staging, cache, nodal_written)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
@@ -51,8 +53,10 @@ def write_report(result: RunResult, folder: Path, cache: ResultCache | None = No
     return folder / "index.md"
 
 
-def write_report_files(result: RunResult, folder: Path, cache: ResultCache | None) -> None:
-    """Every report file into the existing ``folder``, in place (no staging)."""
+def write_report_files(result: RunResult, folder: Path, cache: ResultCache | None,
+                       nodal_written: bool = False) -> None:
+    """Every report file into the existing ``folder``, in place (no staging); nodal/ only
+    unless ``nodal_written``."""
     started = time.perf_counter()
     flat_rows = [row.as_flat_dict() for row in result.rows]
     rows = pd.DataFrame(flat_rows)
@@ -63,7 +67,8 @@ def write_report_files(result: RunResult, folder: Path, cache: ResultCache | Non
     checks = [check.as_flat_dict() for check in result.checks]
     (folder / "checks.json").write_text(json.dumps(jsonable(checks), indent=1))
     (folder / "environment.json").write_text(json.dumps(result.environment, indent=1))
-    write_nodal_results(result, folder / "nodal")
+    if not nodal_written:
+        write_nodal_results(result, folder / "nodal")
     plots = write_plots(rows, convergence, folder, cache)
     write_junit(result, folder / "junit.xml")
     write_baseline_diffs(result, folder / "baselines")
@@ -71,5 +76,5 @@ def write_report_files(result: RunResult, folder: Path, cache: ResultCache | Non
     write_page(result, rows, convergence, plots, folder)
 
 
-__all__ = ["publish_report_folder", "stage_report_folder", "verdict_line", "write_report",
-           "write_report_files"]
+__all__ = ["publish_report_folder", "stage_report_folder", "verdict_line", "write_nodal_level",
+           "write_report", "write_report_files"]

@@ -10,18 +10,23 @@ from pathlib import Path
 import numpy as np
 
 from femcheck.oracle import ORACLE
-from femcheck.runner import RunResult, file_name_safe
+from femcheck.runner import CaseLevel, RunResult, file_name_safe
 from femcheck.strain_stress import field_arrays, paraview_tensor, strain_stress_fields
 
 
 def write_nodal_results(result: RunResult, folder: Path) -> None:
     """NPZ per (case, level, adapter) and one VTU per (case, level) with all adapters."""
-    import meshio
-
     folder.mkdir(parents=True, exist_ok=True)
     for run in result.runs:
-        if run.problem is None:
-            continue
+        write_nodal_level(run, folder)
+
+
+def write_nodal_level(run: CaseLevel, folder: Path) -> None:
+    """The NPZ files and the VTU of one case level into the existing ``folder`` (the
+    harness writes each as soon as its level is solved)."""
+    import meshio
+
+    if run.problem is not None:
         mesh = run.problem.mesh
         stem = f"{run.case}_L{run.level}"
         point_data, cell_data = {}, {}  # nodal averages of ε, σ; element values of σ
@@ -46,7 +51,7 @@ def write_nodal_results(result: RunResult, folder: Path) -> None:
                 difference = solution.displacement - oracle.displacement
                 point_data[f"u_{name}_minus_{ORACLE}"] = _as_3d(difference)
         if not point_data or mesh.dim == 1:
-            continue
+            return
         cell_type = {2: "triangle", 3: "tetra"}[mesh.dim]
         meshio.Mesh(_as_3d(mesh.points), [(cell_type, mesh.cells)], point_data=point_data,
                     cell_data=cell_data).write(folder / f"{stem}.vtu")
@@ -59,4 +64,4 @@ def _as_3d(array: np.ndarray) -> np.ndarray:
     return np.hstack([array, np.zeros((array.shape[0], 3 - array.shape[1]))])
 
 
-__all__ = ["write_nodal_results"]
+__all__ = ["write_nodal_level", "write_nodal_results"]
