@@ -11,7 +11,8 @@ functions' order, 2, exact for P1×P1. Direct: NGSolve's
 sparse Cholesky; iterative: NGSolve's CG with its Jacobi ("local") preconditioner — its
 "h1amg" rejects VectorH1 elasticity ("CalcLU: matrix singular") and at order 1 "bddc"
 is a direct solve in disguise, so neither is offered as an iterative solver. The
-dynamics' mass is the BilinearForm ρh u·v dx.
+dynamics' mass is the BilinearForm ρh u·v dx. The hyperelastic laws: NGSolve's symbolic
+energy (adapters/ngsolve_nonlinear.py) under the shared Newton loop.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import scipy.sparse as sp
 
 from contracts.problem import Problem, nodal_field
 from contracts.solution import Solution, SolverInfo
+from contracts.solver_choice import NEWTON_RTOL
 
 from .assembled_system import (
     check_node_coordinates,
@@ -128,7 +130,8 @@ class NgsolveAdapter(FrameworkMatrices, Adapter):
     distributions = ("ngsolve", "netgen-mesher", "numpy", "scipy")
     capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
+        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
+        *iterative_solvers,
     })
 
     def available(self) -> tuple[bool, str]:
@@ -145,6 +148,9 @@ class NgsolveAdapter(FrameworkMatrices, Adapter):
         space = vector_space(problem, mesh, regions)
         dof_of_node = dof_map(problem, mesh, space)
         timings["mesh"] = time.perf_counter() - start
+        if problem.nonlinear:
+            return self.solve_hyperelastic(problem, options, mesh, space, regions, dof_of_node,
+                                           timings)
 
         start = time.perf_counter()
         form, f = self.assemble(problem, mesh, space, regions, dof_of_node, options.get("plane"))
@@ -179,6 +185,37 @@ class NgsolveAdapter(FrameworkMatrices, Adapter):
                     **{d: distribution_version(d) for d in ("numpy", "scipy")}}
         solution = solution_of(self.name, problem, system, du[free], free, info, versions)
         timings["postprocess"] = time.perf_counter() - start
+        solution.timings = timings
+        return solution
+
+    def solve_hyperelastic(self, problem: Problem, options: dict, mesh, space,
+                           regions: dict[str, str], dof_of_node: np.ndarray,
+                           timings: dict) -> Solution:
+        """Newton on NGSolve's symbolic energy (adapters.ngsolve_nonlinear), same load
+        steps and stopping rule as every code (adapters.hyperelastic_newton)."""
+        import ngsolve
+
+        from .hyperelastic_newton import newton_load_steps
+        from .ngsolve_nonlinear import hyperelastic_forms
+
+        start = time.perf_counter()
+        _, f = self.assemble(problem, mesh, space, regions, dof_of_node, None)
+        # no K: the loads and Dirichlet data are all the Newton loop takes from it
+        system = linear_system(problem, sp.csr_matrix((len(f), len(f))), f, dof_of_node)
+        check_free_dofs(space, system.constrained)
+        lam, mu = lame_parameters(problem.material, problem.dim)
+        # option "law" overrides the Problem's: it exists only for the negative tests
+        law = options.get("law", problem.material.law)
+        forms = hyperelastic_forms(problem, space, law, lam, mu,
+                                   thickness(problem.material, problem.dim))
+        timings["assembly"] = time.perf_counter() - start
+        start = time.perf_counter()
+        versions = {"ngsolve": ngsolve.__version__,
+                    **{d: distribution_version(d) for d in ("numpy", "scipy")}}
+        solution = newton_load_steps(problem, forms, system, law, self.name,
+                                     "newton+superlu", versions,
+                                     float(options.get("newton_rtol", NEWTON_RTOL)))
+        timings["solve"] = time.perf_counter() - start
         solution.timings = timings
         return solution
 

@@ -4,10 +4,9 @@ and 3D), on the adapter's mesh, P1 basis, loads and Dirichlet data.
 The residual ∫ P(F) : ∇v h dx and the tangent ∫ dP(F)[∇du] : ∇v h dx are scikit-fem
 forms written here as directional derivatives (dP = dF S + F dS for StVK; for Neo-Hookean
 dP = μ dF + (μ − λ ln J) F⁻ᵀ dFᵀ F⁻ᵀ + λ (F⁻ᵀ : dF) F⁻ᵀ), a derivation independent of the
-oracle's index-form tangent. Newton: full steps, halved only while a trial state inverts
-an element (J ≤ 0 at a quadrature point; Neo-Hookean); converged when
-‖r_free‖ ≤ rtol · max(‖λ f‖, ‖f_int‖, ‖r_free at the step's start‖), rtol = 1e-12 (option
-"newton_rtol"), or when the residual stalls at round-off below 1e-8 of that scale.
+oracle's index-form tangent. The Newton loop over them (full steps, halved only while a
+trial state inverts an element; the stopping rule every code shares) is
+adapters/hyperelastic_newton.py.
 """
 
 from __future__ import annotations
@@ -17,17 +16,16 @@ import time
 import numpy as np
 
 from contracts.problem import Problem
-from contracts.solution import LoadStep, Solution, SolverInfo, failed, newton_order
+from contracts.solution import Solution
 from contracts.solver_choice import NEWTON_RTOL
 
 from .base import library_versions
+from .hyperelastic_newton import HyperelasticForms, newton_load_steps
 from .lame import lame_parameters, thickness
 
 #: P1 gradients are constant per cell, so ψ, P and dP are too: one point integrates them
 #: exactly (the loads, P1 × P1, keep the linear adapter's order 2)
 HYPERELASTIC_QUADRATURE_ORDER = 1
-MAX_ITERATIONS = 50
-MAX_HALVINGS = 30
 
 
 def _laws(lam: float, mu: float, h: float, dim: int):
@@ -94,26 +92,14 @@ def _laws(lam: float, mu: float, h: float, dim: int):
     return forms
 
 
-def _min_jacobian(basis, u: np.ndarray) -> tuple[float, int]:
-    """(min J over the quadrature points, its element)."""
-    from skfem.helpers import det, identity
-
-    H = basis.interpolate(u).grad
-    J = det(identity(H) + H).min(axis=1)
-    element = int(np.argmin(J))
-    return float(J[element]), element
-
-
 def solve_hyperelastic(problem: Problem, options: dict, name: str, mesh, element,
                        system) -> Solution:
-    """Newton at each of the Problem's load steps on ``mesh`` with the P1 vector
-    ``element``; ``system`` is the adapter's assembled loads and Dirichlet data (skfem dof
-    order)."""
+    """Newton (adapters.hyperelastic_newton) at each of the Problem's load steps on
+    ``mesh`` with the P1 vector ``element``; ``system`` is the adapter's assembled loads and
+    Dirichlet data (skfem dof order)."""
     import skfem
-    from scipy.sparse.linalg import splu
 
     dim = problem.dim
-    timings = {}
     start = time.perf_counter()
     basis = skfem.Basis(mesh, element, intorder=HYPERELASTIC_QUADRATURE_ORDER)
     lam, mu = lame_parameters(problem.material, dim)
@@ -122,78 +108,15 @@ def solve_hyperelastic(problem: Problem, options: dict, name: str, mesh, element
     law = options.get("law", problem.material.law)
     energy_form, residual_form, tangent_form, state = _laws(
         lam, mu, thickness(problem.material, dim), dim)[law]
-    rtol = float(options.get("newton_rtol", NEWTON_RTOL))
-    D, f = system.constrained, system.f
-    free = np.setdiff1d(np.arange(basis.N), D)
-    timings["assembly"] = time.perf_counter() - start
+    forms = HyperelasticForms(
+        internal_force=lambda u: skfem.asm(residual_form, basis, u=basis.interpolate(u)),
+        tangent=lambda u: skfem.asm(tangent_form, basis, **state(basis.interpolate(u).grad)),
+        strain_energy=lambda u: float(skfem.asm(energy_form, basis, u=basis.interpolate(u))))
+    assembly = time.perf_counter() - start
 
     start = time.perf_counter()
-    u = np.zeros(basis.N)
-    steps, states, reactions, total = [], [], [], 0
-    final_relative = 0.0
-    for load_factor in problem.load_steps or (1.0,):
-        u[D] = load_factor * system.prescribed[D]
-        J, element = _min_jacobian(basis, u)
-        if law == "neo_hookean" and J <= 0.0:
-            return failed(name, problem.name, problem.level,
-                          f"element {element} inverted at load factor {load_factor:g} "
-                          f"(J = {J:.3e}) by the step's prescribed displacements")
-        residuals, energies, first = [], [], None
-        for iteration in range(MAX_ITERATIONS + 1):
-            field = basis.interpolate(u)
-            internal = skfem.asm(residual_form, basis, u=field)
-            r = internal - load_factor * f
-            norm = float(np.linalg.norm(r[free]))
-            first = norm if first is None else first
-            scale = max(float(np.linalg.norm(load_factor * f)), float(np.linalg.norm(internal)),
-                        first)
-            residuals.append(norm)
-            energies.append(float(skfem.asm(energy_form, basis, u=field))
-                            - load_factor * float(f @ u))
-            stalled = (iteration >= 2 and residuals[-2] <= 1e-8 * scale
-                       and norm > 0.5 * residuals[-2])
-            if norm <= rtol * scale or scale == 0.0 or stalled:
-                break
-            if iteration == MAX_ITERATIONS:
-                return failed(name, problem.name, problem.level,
-                              f"Newton did not converge at load factor {load_factor:g} in "
-                              f"{MAX_ITERATIONS} iterations (residual {norm:.3e})")
-            K = skfem.asm(tangent_form, basis, **state(field.grad)).tocsr()
-            du = np.zeros(basis.N)
-            du[free] = splu(K[free][:, free].tocsc()).solve(-r[free])
-            for _ in range(MAX_HALVINGS):  # halve only while the trial state is inadmissible
-                J, element = _min_jacobian(basis, u + du)
-                if J > 0.0 or law == "stvk":
-                    break
-                du *= 0.5
-            u = u + du
-        J, element = _min_jacobian(basis, u)
-        if J <= 0.0:
-            return failed(name, problem.name, problem.level,
-                          f"element {element} inverted at load factor {load_factor:g} "
-                          f"(J = {J:.3e}) in the equilibrium found")
-        total += iteration
-        final_relative = norm / scale if scale else 0.0
-        reaction = np.zeros(basis.N)
-        reaction[D] = r[D]
-        nodal = system.dof_of_node
-        states.append(u[nodal].copy())
-        reactions.append(reaction[nodal])
-        steps.append(LoadStep(
-            load_factor=float(load_factor), iterations=iteration,
-            strain_energy=float(skfem.asm(energy_form, basis, u=basis.interpolate(u))),
-            external_work=float(load_factor * f @ u), residuals=residuals, energies=energies,
-            order=newton_order(residuals, scale)))
-    timings["solve"] = time.perf_counter() - start
-
-    return Solution(
-        adapter=name, case=problem.name, level=problem.level,
-        displacement=states[-1], strain_energy=steps[-1].strain_energy,
-        external_work=steps[-1].external_work, reactions=reactions[-1],
-        solver=SolverInfo(name="newton+superlu", iterations=total, residual=final_relative,
-                          converged=True, rtol=rtol),
-        timings=timings, n_dofs=problem.n_dofs,
-        versions=library_versions("skfem", "numpy", "scipy"),
-        extra={"law": law},
-        steps=steps, step_displacements=np.stack(states), step_reactions=np.stack(reactions))
-
+    solution = newton_load_steps(problem, forms, system, law, name, "newton+superlu",
+                                 library_versions("skfem", "numpy", "scipy"),
+                                 float(options.get("newton_rtol", NEWTON_RTOL)))
+    solution.timings = {"assembly": assembly, "solve": time.perf_counter() - start}
+    return solution

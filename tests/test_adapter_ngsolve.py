@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 from framework_contract import FrameworkContract
+from hyperelastic_contract import HyperelasticContract
 from test_adapters_crosscheck import problem_named, skip_unless_available
 
 skip_unless_available("ngsolve")
@@ -28,3 +29,9 @@ def test_dirichlet_regions_must_match_the_problem():
     dofs = np.flatnonzero(~np.array(list(space.FreeDofs()), dtype=bool))
     with pytest.raises(ValueError, match="Dirichlet dofs differ from the Problem's, first at dof"):
         ngsolve_adapter.check_free_dofs(space, dofs[1:])
+
+
+class TestNgsolveHyperelastic(HyperelasticContract):
+    """Newton on NGSolve's symbolic energy (adapters/ngsolve_nonlinear.py)."""
+
+    adapter = "ngsolve"

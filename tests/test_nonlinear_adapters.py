@@ -8,57 +8,30 @@ solve another energy, or linearly, and must be caught and named.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import replace
 
 import numpy as np
 import pytest
+from hyperelastic_contract import (
+    KEYS,
+    assert_every_step_agrees,
+    assert_inverting_step_fails,
+    problem_and_oracle,
+    solved,
+)
 
-import cases
 from adapters import get_adapter
-from contracts.problem import Dirichlet
-from contracts.solution import LoadStep, Solution
+from contracts.solution import LoadStep
 from femcheck.nonlinear_steps import diagnose_nonlinear, newton_tolerance, step_comparison
 
 FRAMEWORKS = ["skfem", pytest.param("fenicsx", marks=pytest.mark.fenicsx)]
-KEYS = {
-    "bending2d-stvk": ("bending2d", {}),
-    "bending2d-neo_hookean": ("bending2d", {"law": "neo_hookean", "steps": 2}),
-    "compression2d": ("compression2d", {}),
-    "bending3d-neo_hookean": ("bending3d", {}),
-    "bending3d-stvk": ("bending3d", {"law": "stvk"}),
-}
-
-
-@functools.lru_cache(maxsize=None)
-def problem_and_oracle(key: str):
-    name, params = KEYS[key]
-    problem = cases.build(name, 0, **params)
-    return problem, get_adapter("reference").solve(problem, {})
-
-
-def solved(adapter_name: str, problem, options=None) -> Solution:
-    adapter = get_adapter(adapter_name)
-    ok, reason = adapter.available()
-    if not ok:
-        pytest.skip(reason)
-    solution = adapter.solve(problem, options or {})
-    assert solution.status == "ok", solution.reason
-    return solution
 
 
 @pytest.mark.parametrize("adapter_name", FRAMEWORKS)
 @pytest.mark.parametrize("key", sorted(KEYS))
 def test_every_load_step_agrees_with_the_oracle(adapter_name, key):
     problem, oracle = problem_and_oracle(key)
-    solution = solved(adapter_name, problem)
-    differences = step_comparison(problem, solution, oracle)
-    assert differences.reaction_relative is not None
-    for quantity, obtained in differences.checked().items():
-        assert obtained <= differences.tolerance, (quantity, differences)
-    assert [s.load_factor for s in solution.steps] == list(problem.load_steps)
-    assert all(step.iterations >= 1 for step in solution.steps)
-    assert np.array_equal(solution.displacement, solution.step_displacements[-1])
+    assert_every_step_agrees(problem, solved(adapter_name, problem), oracle)
 
 
 def test_the_cases_are_large_deformations():
@@ -115,15 +88,4 @@ def test_missing_steps_are_not_comparable():
 def test_an_inverting_step_is_a_failed_solution_not_a_nan(adapter_name):
     """Neo-Hookean block whose top is moved below its bottom in one step: a failed Solution
     with a reason naming the load factor, never NaNs reported as a result."""
-    block = cases.build("compression2d", 0, steps=1)
-    through = np.zeros((block.mesh.n_nodes, 2))
-    through[:, 1] = -1.2
-    problem = replace(block, tractions=(),
-                      dirichlet=(*block.dirichlet, Dirichlet("top", (1,), through)))
-    adapter = get_adapter(adapter_name)
-    ok, reason = adapter.available()
-    if not ok:
-        pytest.skip(reason)
-    solution = adapter.solve(problem, {})
-    assert solution.status == "failed"
-    assert "load factor 1" in solution.reason
+    assert_inverting_step_fails(adapter_name)
