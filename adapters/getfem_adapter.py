@@ -8,7 +8,8 @@ pairs; face f of a GetFEM simplex is the one opposite its local vertex f (checke
 group with ``pid_in_faces``). Solvers: GetFEM's MUMPS on the condensed ``Spmat``, or
 its CG with an incomplete LDLᵀ preconditioner (GetFEM has no AMG). Its SuperLU is not
 offered: in Debian 12's build it crashes on every matrix. The dynamics' mass is GetFEM's
-``asm_mass_matrix`` times ρh.
+``asm_mass_matrix`` times ρh. The hyperelastic laws: GetFEM's own finite-strain
+potentials (adapters/getfem_nonlinear.py) under the shared Newton loop.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import scipy.sparse as sp
 
 from contracts.problem import Problem
 from contracts.solution import Solution, SolverInfo
+from contracts.solver_choice import NEWTON_RTOL
 
 from .assembled_system import (
     check_node_coordinates,
@@ -140,6 +142,17 @@ class GetfemModel:
         self.integration = gf.MeshIm(self.mesh, gf.Integ(INTEGRATION[problem.dim]))
         self.K_getfem = None  # GetFEM's own K (a Spmat), for its solvers
 
+    def load_vector(self) -> np.ndarray:
+        """f: the P1 load fields times GetFEM's mass matrices (asm_mass_matrix), point loads."""
+        import getfem as gf
+
+        integration, space = self.integration, self.space
+        h = thickness(self.problem.material, self.problem.dim)
+        return load_vector(self.problem, self.dof_of_node, space.nbdof(),
+                           lambda: h * as_scipy(gf.asm_mass_matrix(integration, space)),
+                           lambda group: h * as_scipy(gf.asm_mass_matrix(
+                               integration, space, space, self.regions[group])))
+
     def own_matrices(self, plane: str | None, with_mass: bool) -> OwnMatrices:
         """K (asm_linear_elasticity), M = ρh ∫u·v and f (asm_mass_matrix times the P1 load
         fields), in GetFEM's dofs."""
@@ -153,10 +166,7 @@ class GetfemModel:
         ones = np.ones(constants.nbdof())
         self.K_getfem = gf.asm_linear_elasticity(integration, space, constants,
                                                  h * lam * ones, h * mu * ones)
-        f = load_vector(problem, self.dof_of_node, space.nbdof(),
-                        lambda: h * as_scipy(gf.asm_mass_matrix(integration, space)),
-                        lambda group: h * as_scipy(
-                            gf.asm_mass_matrix(integration, space, space, self.regions[group])))
+        f = self.load_vector()
         M = (problem.material.rho * h * as_scipy(gf.asm_mass_matrix(integration, space))
              if with_mass else None)
         return OwnMatrices(as_scipy(self.K_getfem), M, f, self.dof_of_node)
@@ -174,7 +184,8 @@ class GetfemAdapter(FrameworkMatrices, Adapter):
     debian_packages = DEBIAN_PACKAGES  # python3-getfem has no pip metadata
     capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
+        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
+        *iterative_solvers,
     })
 
     def available(self) -> tuple[bool, str]:
@@ -185,6 +196,8 @@ class GetfemAdapter(FrameworkMatrices, Adapter):
         start = time.perf_counter()
         model = GetfemModel(problem)
         timings["mesh"] = time.perf_counter() - start
+        if problem.nonlinear:
+            return self.solve_hyperelastic(problem, options, model, timings)
 
         start = time.perf_counter()
         own = model.own_matrices(options.get("plane"), with_mass=False)
@@ -203,6 +216,31 @@ class GetfemAdapter(FrameworkMatrices, Adapter):
         solution = solution_of(self.name, problem, system, u_free, free, info,
                                self.framework_versions())
         timings["postprocess"] = time.perf_counter() - start
+        solution.timings = timings
+        return solution
+
+    def solve_hyperelastic(self, problem: Problem, options: dict, model: GetfemModel,
+                           timings: dict) -> Solution:
+        """Newton on GetFEM's finite-strain potentials (adapters.getfem_nonlinear), same
+        load steps and stopping rule as every code (adapters.hyperelastic_newton)."""
+        from .getfem_nonlinear import hyperelastic_forms
+        from .hyperelastic_newton import newton_load_steps
+
+        start = time.perf_counter()
+        f = model.load_vector()
+        # no K: the loads and Dirichlet data are all the Newton loop takes from it
+        system = linear_system(problem, sp.csr_matrix((len(f), len(f))), f, model.dof_of_node)
+        lam, mu = lame_parameters(problem.material, problem.dim)
+        # option "law" overrides the Problem's: it exists only for the negative tests
+        law = options.get("law", problem.material.law)
+        forms = hyperelastic_forms(problem, model.mesh, model.space, law, lam, mu,
+                                   thickness(problem.material, problem.dim), as_scipy)
+        timings["assembly"] = time.perf_counter() - start
+        start = time.perf_counter()
+        solution = newton_load_steps(problem, forms, system, law, self.name,
+                                     "newton+superlu", self.framework_versions(),
+                                     float(options.get("newton_rtol", NEWTON_RTOL)))
+        timings["solve"] = time.perf_counter() - start
         solution.timings = timings
         return solution
 

@@ -9,6 +9,7 @@ import sys
 
 import pytest
 from framework_contract import FrameworkContract, moved_node
+from hyperelastic_contract import HyperelasticContract
 from test_adapters_crosscheck import problem_named, skip_unless_available
 
 from adapters import get_adapter
@@ -87,3 +88,26 @@ def test_framework_versions_name_the_debian_packages():
     versions = get_adapter(ADAPTER).framework_versions()
     assert versions["python3-getfem"].startswith("5.4")
     assert versions["libmumps-seq-5.5"] != "not installed"
+
+
+class TestGetfemHyperelastic(HyperelasticContract):
+    """Newton on GetFEM's own finite-strain potentials (adapters/getfem_nonlinear.py)."""
+
+    adapter = "getfem"
+
+
+def test_getfems_default_compressible_neo_hookean_is_not_ours(monkeypatch):
+    """Negative test: GetFEM's default Compressible_Neo_Hookean potential, c₁(I₁ J^(−2/3) − 3)
+    + (d₁/2)(J − 1)², put in place of the Bonet one (our [λ; μ] read as its [c₁; d₁], as a
+    user taking it for "the" compressible Neo-Hookean would) is caught at one cell."""
+    from hyperelastic_contract import deformation_3d, one_cell_at
+
+    from adapters import getfem_nonlinear
+
+    problem = one_cell_at(deformation_3d(), "neo_hookean")
+    ours = get_adapter("reference").solve(problem, {}).strain_energy
+    monkeypatch.setitem(getfem_nonlinear.POTENTIALS, "neo_hookean",
+                        "Compressible_Neo_Hookean_potential")
+    default = get_adapter("getfem").solve(problem, {})
+    assert default.status == "ok", default.reason
+    assert abs(default.strain_energy - ours) > 0.1 * ours, (default.strain_energy, ours)
