@@ -1,5 +1,5 @@
 """The load-stepped Newton loop of the adapters whose framework hands over the hyperelastic
-internal force, tangent and energy (scikit-fem, NGSolve, GetFEM): the physics (ψ, P =
+internal force, tangent and energy (scikit-fem, NGSolve, GetFEM, Kratos): the physics (ψ, P =
 ∂ψ/∂F, the tangent) stays the framework's, only the loop is shared, so that every such
 code stops by one rule: full Newton steps, halved only while a trial state inverts an
 element (Neo-Hookean), converged when ‖r_free‖ ≤ rtol · max(‖λ f‖, ‖f_int‖, ‖r_free at

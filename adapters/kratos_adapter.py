@@ -12,7 +12,9 @@ load is assembled on its own (the others inactive) and the load vector summed. T
 solve is Kratos': the builder's Dirichlet rows on K, right-hand side f − K ū, and
 Skyline LU, Eigen's SparseLU, its CG + Jacobi, or AMGCL's CG (whose Kratos wrapper
 reports no iteration count). Kratos' banner is captured, its log kept to warnings. The
-dynamics' mass is Kratos' own (the eigensolver scheme's mass build).
+dynamics' mass is Kratos' own (the eigensolver scheme's mass build). The hyperelastic
+laws: total Lagrangian elements and ConstitutiveLaws' laws (adapters/kratos_nonlinear.py)
+under the shared Newton loop.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import scipy.sparse as sp
 
 from contracts.problem import Problem, nodal_field
 from contracts.solution import Solution, SolverInfo
+from contracts.solver_choice import NEWTON_RTOL
 
 from .assembled_system import (
     check_node_coordinates,
@@ -35,7 +38,7 @@ from .assembled_system import (
     solution_of,
 )
 from .base import Adapter, distribution_version, module_available
-from .lame import thickness
+from .lame import lame_parameters, thickness
 from .node_major import FrameworkMatrices, OwnMatrices
 from .quiet import captured_stdout
 
@@ -66,9 +69,12 @@ def kratos():
     return KM, SMA
 
 
-def model_part(model, problem: Problem, plane: str | None):
+def model_part(model, problem: Problem, plane: str | None, element: str | None = None,
+               law=None):
     """A ModelPart with the Problem's nodes (id i+1), elements and load conditions (each
-    condition's load group in ``condition_groups``); every node has DISPLACEMENT_X/Y/Z dofs."""
+    condition's load group in ``condition_groups``); every node has DISPLACEMENT_X/Y/Z dofs.
+    ``element`` and ``law`` (a constitutive law object) replace the linear ones of ELEMENT
+    and LAW (the hyperelastic path, adapters/kratos_nonlinear.py)."""
     KM, SMA = kratos()
     dim, mesh = problem.dim, problem.mesh
     part = model.CreateModelPart("femcheck")
@@ -90,10 +96,12 @@ def model_part(model, problem: Problem, plane: str | None):
     properties.SetValue(SMA.INTEGRATION_ORDER, INTEGRATION_ORDER[dim])
     if dim == 2:
         properties.SetValue(KM.THICKNESS, material.thickness)
-    law = LAW[plane or material.plane if dim == 2 else 3]
-    properties.SetValue(KM.CONSTITUTIVE_LAW, getattr(SMA, law)())
-    for element, cell in enumerate(mesh.cells, start=1):
-        part.CreateNewElement(ELEMENT[dim], element, [int(v) + 1 for v in cell], properties)
+    if law is None:
+        law = getattr(SMA, LAW[plane or material.plane if dim == 2 else 3])()
+    properties.SetValue(KM.CONSTITUTIVE_LAW, law)
+    for index, cell in enumerate(mesh.cells, start=1):
+        part.CreateNewElement(element or ELEMENT[dim], index, [int(v) + 1 for v in cell],
+                              properties)
 
     condition_groups = {}
     for group, facets in mesh.boundaries.items():
@@ -262,10 +270,12 @@ class KratosAdapter(FrameworkMatrices, Adapter):
     direct_solvers = ("skyline-lu", "sparse-lu")
     iterative_solvers = ("cg+jacobi", "cg+amgcl")
     distributions = ("KratosMultiphysics", "KratosStructuralMechanicsApplication",
-                     "KratosLinearSolversApplication", "numpy", "scipy")
+                     "KratosLinearSolversApplication", "KratosConstitutiveLawsApplication",
+                     "numpy", "scipy")
     capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
+        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
+        *iterative_solvers,
     })
 
     def available(self) -> tuple[bool, str]:
@@ -274,6 +284,8 @@ class KratosAdapter(FrameworkMatrices, Adapter):
     def solve(self, problem: Problem, options: dict) -> Solution:
         KM, _ = kratos()
         timings = {}
+        if problem.nonlinear:
+            return self.solve_hyperelastic(problem, options)
         rtol, maxiter = float(options.get("rtol", 1e-10)), int(options.get("maxiter", 20000))
         solver_name = self.choose_solver(options, problem.n_dofs, problem.dim)
         start = time.perf_counter()
@@ -302,6 +314,42 @@ class KratosAdapter(FrameworkMatrices, Adapter):
         solution = solution_of(self.name, problem, linear, dx[free], free, info,
                                {name: distribution_version(name) for name in self.distributions})
         timings["postprocess"] = time.perf_counter() - start
+        solution.timings = timings
+        return solution
+
+    def solve_hyperelastic(self, problem: Problem, options: dict) -> Solution:
+        """Newton on Kratos' total Lagrangian elements and hyperelastic laws
+        (adapters.kratos_nonlinear), same load steps and stopping rule as every code
+        (adapters.hyperelastic_newton)."""
+        from .hyperelastic_newton import newton_load_steps
+        from .kratos_nonlinear import TOTAL_LAGRANGIAN, hyperelastic_forms, hyperelastic_law
+
+        KM, _ = kratos()
+        timings, dim = {}, problem.dim
+        # option "law" overrides the Problem's: it exists only for the negative tests
+        law = options.get("law", problem.material.law)
+        start = time.perf_counter()
+        model = KM.Model()
+        part, condition_groups = model_part(model, problem, None, TOTAL_LAGRANGIAN[dim],
+                                            hyperelastic_law(law, dim))
+        system = KratosSystem(part, linear_solver("skyline-lu", 1e-10, 1, dim))
+        dof_of_node = dof_map(part, problem)
+        timings["mesh"] = time.perf_counter() - start
+
+        start = time.perf_counter()
+        f = load_vector(system, problem, condition_groups, dof_of_node)
+        # no K: the loads and Dirichlet data are all the Newton loop takes from it
+        loads = linear_system(problem, sp.csr_matrix((len(f), len(f))), f, dof_of_node)
+        lam, mu = lame_parameters(problem.material, dim)
+        forms = hyperelastic_forms(problem, system, dof_of_node, law, lam, mu,
+                                   thickness(problem.material, dim))
+        timings["assembly"] = time.perf_counter() - start
+        start = time.perf_counter()
+        solution = newton_load_steps(
+            problem, forms, loads, law, self.name, "newton+superlu",
+            {name: distribution_version(name) for name in self.distributions},
+            float(options.get("newton_rtol", NEWTON_RTOL)))
+        timings["solve"] = time.perf_counter() - start
         solution.timings = timings
         return solution
 

@@ -11,6 +11,13 @@ import sys
 import numpy as np
 import pytest
 from framework_contract import FrameworkContract, moved_node
+from hyperelastic_contract import (
+    ROTATION_2D,
+    STRETCH_2D,
+    HyperelasticContract,
+    deformation_3d,
+    one_cell_at,
+)
 from test_adapters_crosscheck import (
     assert_agrees,
     iterative_bounds,
@@ -105,3 +112,61 @@ def test_banner_stays_off_stdout():
     assert child.returncode == 0, child.stderr
     assert child.stdout.splitlines()[0] == "status ok", child.stdout[:500]
     assert "KRATOS" not in child.stdout.upper().replace("DEREGISTERING KRATOSMULTIPHYSICS", "")
+
+
+class TestKratosHyperelastic(HyperelasticContract):
+    """Newton on Kratos' total Lagrangian elements and hyperelastic laws
+    (adapters/kratos_nonlinear.py)."""
+
+    adapter = "kratos"
+
+
+def kratos_law_at(F: np.ndarray, law: str) -> tuple[float, float, float, float]:
+    """(Kratos' STRAIN_ENERGY, ½ S:E from its PK2 stress and Green strain, the oracle's ψ,
+    μ) at one cell deformed homogeneously by F."""
+    from adapters.kratos_adapter import KratosSystem, dof_map, kratos, linear_solver, model_part
+    from adapters.kratos_nonlinear import TOTAL_LAGRANGIAN, hyperelastic_law, set_state
+    from adapters.lame import lame_parameters
+
+    KM, _ = kratos()
+    problem = one_cell_at(F, law)
+    dim = problem.dim
+    part, _ = model_part(KM.Model(), problem, None, TOTAL_LAGRANGIAN[dim],
+                         hyperelastic_law(law, dim))
+    system = KratosSystem(part, linear_solver("skyline-lu", 1e-10, 1, dim))
+    dofs = dof_map(part, problem)
+    volume = part.GetElement(1).GetGeometry().DomainSize()
+    u = np.zeros(len(system.b))
+    u[dofs] = problem.mesh.points @ (F - np.eye(dim)).T
+    set_state(part, problem, dofs, u)
+    element, info = part.GetElement(1), part.ProcessInfo
+    energy = element.CalculateOnIntegrationPoints(KM.STRAIN_ENERGY, info)[0]
+    half_s_e = 0.5 * float(np.dot(
+        element.CalculateOnIntegrationPoints(KM.PK2_STRESS_VECTOR, info)[0],
+        element.CalculateOnIntegrationPoints(KM.GREEN_LAGRANGE_STRAIN_VECTOR, info)[0]))
+    psi = get_adapter("reference").solve(problem, {}).strain_energy / volume
+    return energy, half_s_e, psi, lame_parameters(problem.material, dim)[1]
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_kratos_stvk_strain_energy_halves_its_mu_term(dim):
+    """Kratos 10.4's KirchhoffSaintVenant laws report STRAIN_ENERGY = ½λ tr(E)² + ½μ tr(E²),
+    not the potential ½λ tr(E)² + μ tr(E²) of their own stress λ tr(E) I + 2μE (whose
+    ½ S:E is ours): the adapter's energy is ½ S:E. When this fails, Kratos changed: the
+    adapter's correction must go."""
+    F = ROTATION_2D @ STRETCH_2D if dim == 2 else deformation_3d()
+    energy, half_s_e, psi, mu = kratos_law_at(F, "stvk")
+    E = 0.5 * (F.T @ F - np.eye(dim))
+    mu_term = mu * float(np.sum(E * E))
+    assert abs(half_s_e - psi) <= 1e-12 * psi
+    assert abs(energy - (psi - 0.5 * mu_term)) <= 1e-12 * psi, (energy, psi, mu_term)
+
+
+@pytest.mark.parametrize("F", [np.eye(2), ROTATION_2D @ STRETCH_2D])
+def test_kratos_plane_strain_neo_hookean_strain_energy_lacks_c33(F):
+    """Kratos 10.4's HyperElasticPlaneStrain2DLaw reports STRAIN_ENERGY = ψ − μ/2 (even at
+    F = I: its I₁ is the 2 × 2 trace, without C₃₃ = 1); the 3D law's is ψ."""
+    energy, _, psi, mu = kratos_law_at(F, "neo_hookean")
+    assert abs(energy - (psi - 0.5 * mu)) <= 1e-12 * mu, (energy, psi, mu)
+    energy_3d, _, psi_3d, _ = kratos_law_at(deformation_3d(), "neo_hookean")
+    assert abs(energy_3d - psi_3d) <= 1e-12 * psi_3d
