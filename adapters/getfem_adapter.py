@@ -101,6 +101,8 @@ def solve_getfem(K, A: sp.csr_matrix, b: np.ndarray, free: np.ndarray, solver: s
     condensed copy of GetFEM's own K."""
     import getfem as gf
 
+    if free.size == 0:  # every dof prescribed: nothing to solve (MUMPS refuses N = 0, -16)
+        return np.zeros(0), SolverInfo(name=solver, residual=0.0, converged=True, rtol=rtol)
     matrix = gf.Spmat("copy", K, free, free)
     if solver == "mumps":
         x = np.asarray(gf.linsolve("mumps", matrix, b)).ravel()

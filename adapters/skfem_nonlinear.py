@@ -116,9 +116,9 @@ def solve_hyperelastic(problem: Problem, options: dict, name: str, mesh, element
     timings = {}
     start = time.perf_counter()
     basis = skfem.Basis(mesh, element, intorder=HYPERELASTIC_QUADRATURE_ORDER)
-    lam, mu = lame_parameters(problem.material, dim)
-    # option "law" overrides the Problem's: it exists only for the negative tests (a code
-    # that solves another energy must be caught), like the linear path's "plane"
+    # options "law" and "plane" override the Problem's: they exist only for the negative
+    # tests (a code that solves another energy, or in the other plane mode, must be caught)
+    lam, mu = lame_parameters(problem.material, dim, options.get("plane"))
     law = options.get("law", problem.material.law)
     energy_form, residual_form, tangent_form, state = _laws(
         lam, mu, thickness(problem.material, dim), dim)[law]

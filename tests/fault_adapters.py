@@ -20,6 +20,30 @@ class WrongPlaneModeAdapter(SkfemAdapter):
         return super().solve(problem, {**options, "plane": other})
 
 
+class CauchyStrainAdapter(SkfemAdapter):
+    """Answers a hyperelastic Problem with the linear model (Cauchy strain, K u = f) and
+    labels it with the Problem's law: a code whose "nonlinear" energy is not rotation
+    invariant."""
+
+    name = "cauchy-strain"
+
+    def solve(self, problem, options):
+        from dataclasses import replace
+
+        from contracts.solution import LoadStep
+
+        linear = super().solve(replace(problem, material=replace(problem.material,
+                                                                 law="linear"), load_steps=()),
+                               options)
+        if problem.nonlinear and linear.status == "ok":
+            factors = problem.load_steps
+            linear.steps = [LoadStep(load_factor=f, iterations=1,
+                                     strain_energy=f * f * linear.strain_energy)
+                            for f in factors]
+            linear.step_displacements = np.stack([f * linear.displacement for f in factors])
+        return linear
+
+
 class ShiftedAdapter(SkfemAdapter):
     """Returns the field moved by a rigid translation (a Dirichlet value offset)."""
 

@@ -1,6 +1,6 @@
 """``femcheck stress``: numerical-stability stress tests, written as a report.
 
-Five studies (``--studies``, default all), each a core function in its own module that
+Six studies (``--studies``, default all), each a core function in its own module that
 returns tables, judged as findings in ``studies`` and written by ``study_page``:
 
 - ``critical_step`` (femcheck.stress.critical_step): explicit Euler's critical step by
@@ -12,7 +12,10 @@ returns tables, judged as findings in ``studies`` and written by ``study_page``:
 - ``scaling`` (femcheck.stress.scale_invariance): dimensionless results over E ∈ [1e-3, 1e12] and
   lengths ∈ [1e-6, 1e6], and whether validation and baseline tolerances survive the scale;
 - ``quality`` (femcheck.stress.quality): radius ratio and angles of perturbed, stretched
-  and cap meshes against the L2/H1 errors.
+  and cap meshes against the L2/H1 errors;
+- ``rotation`` (femcheck.stress.rigid_rotation): a bar turned rigidly by 10°–180° through
+  its Dirichlet data, through every capable adapter: the linear model's energy against
+  2(λ+μ)(1 − cos θ)²V, StVK's and Neo-Hookean's against round-off.
 
 Each finding is "ok" (as theory predicts), "warn" (a limitation a user must know about:
 locking, a tolerance that stops working at some scale) or "fail" (femcheck, the oracle or

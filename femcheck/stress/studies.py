@@ -15,7 +15,13 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from .study_figures import draw_critical_steps, draw_lines, draw_scale_map, plot_to_file
+from .study_figures import (
+    draw_critical_steps,
+    draw_lines,
+    draw_rotation_energies,
+    draw_scale_map,
+    plot_to_file,
+)
 
 STATUSES = ("ok", "warn", "fail")
 
@@ -45,9 +51,10 @@ SIZES: dict[str, dict[str, dict]] = {
                                            {"L": 4.0, "D": 1.0, "E": 1.0, "P": 1.0}),),
                         moduli=(1e-3, 1.0, 1e12), lengths=(1e-6, 1.0, 1e6)),
         "quality": dict(n=4, ratios=(1, 4, 16), perturbations=(0.0, 0.3), tet_level=0),
+        "rotation": dict(dims=(2,), adapters=("reference", "skfem")),
     },
     "default": {name: {} for name in
-                ("critical_step", "locking", "conditioning", "scaling", "quality")},
+                ("critical_step", "locking", "conditioning", "scaling", "quality", "rotation")},
 }
 
 
@@ -251,10 +258,64 @@ def study_quality(options: dict, folder: Path) -> StudyResult:
                        {"quality": table}, findings, plots)
 
 
+def study_rotation(options: dict, folder: Path) -> StudyResult:
+    from femcheck.stress.rigid_rotation import rotation_study
+
+    table = rotation_study(**options)
+    return StudyResult("rotation", "Large rotation: the linear model's spurious energy (slides)",
+                       {"rotation": table}, rotation_findings(table),
+                       [plot_to_file(folder / "rotation.png",
+                                     lambda ax: draw_rotation_energies(ax, table))])
+
+
+#: the closed form U_linear(θ) is exact for P1 (F is constant per element): it must hold to
+#: the linear direct solves' round-off floor
+ROTATION_RTOL = 1e-10
+
+
+def rotation_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
+    """Per dim × law × adapter: the linear energy against 2(λ+μ)(1 − cos θ)²V, the
+    hyperelastic ones against the round-off bound; a failed solve is a failure. Every node
+    is prescribed, so each displacement must be (R − I)X to round-off of the bar's length."""
+    from femcheck.stress.rigid_rotation import LENGTH
+
+    findings = []
+    for (dim, law, adapter), part in table.groupby(["dim", "law", "adapter"], sort=False):
+        where = f"{dim}D {law} through {adapter}"
+        failed = part[part["status"] != "ok"]
+        if not failed.empty:
+            findings.append(("fail", f"{where}: the solve failed at "
+                             + "; ".join(f"{r.angle:g}°: {r.reason}" for r in failed.itertuples())))
+            continue
+        energies = ", ".join(f"{r.angle:g}° {r.strain_energy:.3g}" for r in part.itertuples())
+        placed = part["max_displacement_error"].max()
+        if law == "linear":
+            off = float((part["strain_energy"] / part["expected_energy"] - 1.0).abs().max())
+            ok = off <= ROTATION_RTOL and bool(np.all(np.diff(part["strain_energy"]) > 0))
+            findings.append(("ok" if ok else "fail",
+                             f"{where}: the Cauchy strain is not rotation invariant — a rigid "
+                             f"rotation stores U = {energies} (grows with θ), the closed form "
+                             f"2(λ+μ)(1 − cos θ)²V to {off:.1e} (allowed {ROTATION_RTOL:g}: "
+                             "exact for P1, round-off only)"))
+        else:
+            worst = float((part["strain_energy"].abs() / part["round_off_bound"]).max())
+            bound = part["round_off_bound"].max()
+            findings.append(("ok" if worst <= 1.0 else "fail",
+                             f"{where}: rigid rotations store U = {energies}: at most "
+                             f"{worst:.1e} of the round-off bound {bound:.1e} "
+                             "(Green strain is rotation invariant; the bound is the first-order "
+                             "round-off of F from the rotated coordinates)"))
+        if placed > 1e-12 * LENGTH:
+            findings.append(("fail", f"{where}: the displacement is not the prescribed rotation "
+                             f"(off by {placed:.1e}; every node is prescribed)"))
+    return findings
+
+
 STUDIES: dict[str, Callable[[dict, Path], StudyResult]] = {
     "critical_step": study_critical_step,
     "locking": study_locking,
     "conditioning": study_conditioning,
     "scaling": study_scaling,
     "quality": study_quality,
+    "rotation": study_rotation,
 }

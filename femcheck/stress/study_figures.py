@@ -63,3 +63,24 @@ def draw_scale_map(ax, summary: pd.DataFrame) -> None:
     ax.set_xlabel("length scale ℓ")
     ax.set_ylabel("Young's modulus E")
     ax.legend(fontsize=7)
+
+
+def draw_rotation_energies(ax, table: pd.DataFrame) -> None:
+    """Strain energy against the rotation angle, one line per dim × law × adapter, log
+    scale; energies at or below 1e-40 (exact zeros included) drawn at 1e-40."""
+    floor = 1e-40
+    for (dim, law, adapter), part in table.groupby(["dim", "law", "adapter"], sort=False):
+        ax.plot(part["angle"], np.maximum(part["strain_energy"].abs(), floor),
+                "o-" if law == "linear" else "s--", label=f"{dim}D {law} {adapter}")
+    linear = table[table["law"] == "linear"]
+    linear = linear[linear["dim"] == linear["dim"].min()].drop_duplicates("angle")
+    if not linear.empty:  # the same closed form in 2D and 3D
+        ax.plot(linear["angle"], linear["expected_energy"], "k:", lw=2,
+                label="2(λ+μ)(1 − cos θ)²V")
+    bound = table[table["law"] != "linear"].drop_duplicates("dim")
+    for row in bound.itertuples():
+        ax.axhline(row.round_off_bound, color="grey", lw=0.8)
+    ax.set_yscale("log")
+    ax.set_xlabel("rigid rotation θ (degrees)")
+    ax.set_ylabel("strain energy |U| (grey: round-off bound)")
+    ax.legend(fontsize=5, ncol=3)
