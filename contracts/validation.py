@@ -171,9 +171,9 @@ def validate(
     _check_unreferenced(cells, len(points))
     _check_duplicates(points, duplicate_rtol)
     measures, longest = _check_measures(points, cells, degenerate_rtol)
-    _check_tangled(points, cells)
+    boundary_keys = _check_tangled(points, cells)
     _check_material(problem)
-    _check_boundaries(problem, cells)
+    _check_boundaries(problem, cells, boundary_keys)
     _check_conditions_and_loads(problem)
     _check_float_range(problem, points, measures, longest)
     _check_rigid_body_motion(problem, points, cells)
@@ -285,8 +285,10 @@ def _check_measures(points: np.ndarray, cells: np.ndarray,
     return measure, longest
 
 
-def _check_tangled(points: np.ndarray, cells: np.ndarray) -> None:
-    """Reject a folded mesh: every interior facet must separate its two cells.
+def _check_tangled(points: np.ndarray, cells: np.ndarray) -> np.ndarray | None:
+    """Reject a folded mesh: every interior facet must separate its two cells; return the
+    sorted ``facet_keys`` of the boundary facets (those of one cell), which the boundary
+    check reuses instead of sorting every facet again (None in 1D).
 
     Re-orienting inverted elements (as mesh-file loaders must, since node-order conventions
     differ) hides a fold: the flipped cell gets a positive measure but still overlaps its
@@ -298,7 +300,7 @@ def _check_tangled(points: np.ndarray, cells: np.ndarray) -> None:
     """
     dim = points.shape[1]
     if dim == 1:  # intervals: a fold shows up as an inverted (negative-length) element
-        return
+        return None
     n_vertices = dim + 1
     facets = cell_facets(cells)  # row c·(d+1) + k omits vertex k of cell c
     keys = facet_keys(facets, len(points))
@@ -324,6 +326,10 @@ def _check_tangled(points: np.ndarray, cells: np.ndarray) -> None:
             f"(nodes {facets[first[folded][0]].tolist()}), so the mesh is folded (tangled); "
             "re-orienting elements cannot fix that, move the nodes. Overlapping elements: "
             f"{_listed(elements)}", elements)
+    alone = np.ones(len(keys), dtype=bool)  # in sorted order: a facet of one cell only
+    alone[1:] &= ~same
+    alone[:-1] &= ~same
+    return keys[order[alone]]
 
 
 def _check_material_types(problem: Problem) -> None:
@@ -419,7 +425,10 @@ def _referenced_boundaries(problem: Problem) -> dict[str, str]:
     return refs
 
 
-def _check_boundaries(problem: Problem, cells: np.ndarray) -> None:
+def _check_boundaries(problem: Problem, cells: np.ndarray,
+                      boundary_keys: np.ndarray | None = None) -> None:
+    """Groups are integer facet arrays of existing nodes; every referenced group is made of
+    boundary facets (``boundary_keys``: their sorted facet keys, if known already)."""
     mesh, dim = problem.mesh, problem.dim
     n_nodes = mesh.n_nodes
     for name, facets in mesh.boundaries.items():
@@ -439,7 +448,7 @@ def _check_boundaries(problem: Problem, cells: np.ndarray) -> None:
     referenced = _referenced_boundaries(problem)
     if not referenced:
         return
-    on_boundary = None
+    on_boundary = boundary_keys
     for name, user in referenced.items():
         if name not in mesh.boundaries:
             raise UnknownBoundary(

@@ -118,12 +118,14 @@ def strain_stress_fields(points: np.ndarray, cells: np.ndarray, displacement: np
     """Every strain and stress field the reports write, from a nodal displacement."""
     strain = element_strains(points, cells, displacement, material)
     stress = stress_tensors(strain, material)
-    nodal_stress = nodal_averages(points, cells, stress, len(points))
+    # both averaged in one product (the weights built once; each column as on its own)
+    nodal = nodal_averages(points, cells, np.concatenate([strain, stress], axis=1), len(points))
+    nodal_strain, nodal_stress = np.split(nodal, 2, axis=1)
     return StrainStressFields(
         components=TENSOR_COMPONENTS[points.shape[1]],
         element_strain=strain, element_stress=stress, element_von_mises=von_mises(stress),
-        nodal_strain=nodal_averages(points, cells, strain, len(points)),
-        nodal_stress=nodal_stress, nodal_von_mises=von_mises(nodal_stress),
+        nodal_strain=nodal_strain, nodal_stress=nodal_stress,
+        nodal_von_mises=von_mises(nodal_stress),
     )
 
 

@@ -71,3 +71,37 @@ def test_the_vtu_carries_paraview_tensors_point_and_cell_wise(nodal):
     np.testing.assert_array_equal(mesh.point_data["von_mises_skfem"], data["nodal_von_mises"])
     np.testing.assert_array_equal(mesh.cell_data["von_mises_reference"][0],
                                   np.load(nodal / "square_L1_reference.npz")["element_von_mises"])
+
+
+def test_a_large_mesh_is_written_stored_with_the_same_arrays(nodal, tmp_path, monkeypatch):
+    """From LARGE_MESH_NODES nodes the NPZ and VTU are not deflated (zlib dominated the
+    report at 1e6 dofs): the same arrays, bit for bit, in uncompressed files."""
+    import zipfile
+
+    import meshio
+
+    from contracts.solution import Solution
+    from femcheck.run_report import nodal as nodal_output
+    from femcheck.runner import CaseLevel, RunResult
+
+    problem = cases.build("square", 1)
+    npz = np.load(nodal / "square_L1_skfem.npz")
+    solution = Solution(adapter="skfem", case="square", level=1,
+                        displacement=npz["displacement"], strain_energy=1.0)
+    result = RunResult(selection=None, runs=[CaseLevel("square", 1, problem,
+                                                       {"skfem": solution})],
+                       rows=[], convergence=[], checks=[], environment={}, duration=0.0)
+    monkeypatch.setattr(nodal_output, "LARGE_MESH_NODES", problem.mesh.n_nodes)
+    nodal_output.write_nodal_results(result, tmp_path)
+    with zipfile.ZipFile(tmp_path / "square_L1_skfem.npz") as archive:
+        assert {entry.compress_type for entry in archive.infolist()} == {zipfile.ZIP_STORED}
+    with zipfile.ZipFile(nodal / "square_L1_skfem.npz") as archive:  # the small mesh's
+        assert {entry.compress_type for entry in archive.infolist()} == {zipfile.ZIP_DEFLATED}
+    stored = np.load(tmp_path / "square_L1_skfem.npz")
+    assert sorted(stored.files) == sorted(npz.files)
+    for key in npz.files:
+        np.testing.assert_array_equal(stored[key], npz[key])
+    assert 'compressor=' not in (tmp_path / "square_L1.vtu").read_text(errors="ignore")[:2000]
+    assert 'compressor=' in (nodal / "square_L1.vtu").read_text(errors="ignore")[:2000]
+    np.testing.assert_array_equal(meshio.read(tmp_path / "square_L1.vtu").point_data["u_skfem"],
+                                  nodal_output._as_3d(npz["displacement"]))

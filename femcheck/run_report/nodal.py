@@ -1,6 +1,8 @@
 """The nodal output of a run: each adapter's displacement as NPZ, and one VTU per case and
 level (meshio) with every adapter's field and its difference to the oracle, for ParaView;
 with each the strains and stresses the harness derives from it (femcheck.strain_stress).
+Meshes from LARGE_MESH_NODES nodes are written uncompressed: zlib was most of the report's
+time at a million dofs (docs/decisions.md).
 """
 
 from __future__ import annotations
@@ -13,6 +15,10 @@ from femcheck.oracle import ORACLE
 from femcheck.runner import RunResult, file_name_safe
 from femcheck.strain_stress import field_arrays, paraview_tensor, strain_stress_fields
 
+#: from this many nodes the NPZ and VTU files are stored, not deflated: zlib took 17 of the
+#: report's 23 s at 1e6 dofs (338k nodes) and shrinks these float fields ~4x
+LARGE_MESH_NODES = 100_000
+
 
 def write_nodal_results(result: RunResult, folder: Path) -> None:
     """NPZ per (case, level, adapter) and one VTU per (case, level) with all adapters."""
@@ -23,6 +29,7 @@ def write_nodal_results(result: RunResult, folder: Path) -> None:
         if run.problem is None:
             continue
         mesh = run.problem.mesh
+        compressed = mesh.n_nodes < LARGE_MESH_NODES
         stem = f"{run.case}_L{run.level}"
         point_data, cell_data = {}, {}  # nodal averages of ε, σ; element values of σ
         oracle = run.solutions.get(ORACLE)
@@ -32,9 +39,9 @@ def write_nodal_results(result: RunResult, folder: Path) -> None:
             fields = strain_stress_fields(mesh.points, mesh.cells, solution.displacement,
                                           run.problem.material)
             # a user's adapter is "module:Class": no ':' in a file name (Windows, zip, scp)
-            np.savez_compressed(folder / file_name_safe(f"{stem}_{name}.npz"), points=mesh.points,
-                                cells=mesh.cells, displacement=solution.displacement,
-                                **field_arrays(fields))
+            write_npz(folder / file_name_safe(f"{stem}_{name}.npz"), compressed,
+                      points=mesh.points, cells=mesh.cells, displacement=solution.displacement,
+                      **field_arrays(fields))
             point_data[f"u_{name}"] = _as_3d(solution.displacement)
             point_data[f"stress_{name}"] = paraview_tensor(fields.nodal_stress, fields.components)
             point_data[f"strain_{name}"] = paraview_tensor(fields.nodal_strain, fields.components)
@@ -49,7 +56,13 @@ def write_nodal_results(result: RunResult, folder: Path) -> None:
             continue
         cell_type = {2: "triangle", 3: "tetra"}[mesh.dim]
         meshio.Mesh(_as_3d(mesh.points), [(cell_type, mesh.cells)], point_data=point_data,
-                    cell_data=cell_data).write(folder / f"{stem}.vtu")
+                    cell_data=cell_data).write(folder / f"{stem}.vtu",
+                                               compression="zlib" if compressed else None)
+
+
+def write_npz(path: Path, compressed: bool, **arrays: np.ndarray) -> None:
+    """``np.savez_compressed`` or ``np.savez`` (the same file np.load reads)."""
+    (np.savez_compressed if compressed else np.savez)(path, **arrays)
 
 
 def _as_3d(array: np.ndarray) -> np.ndarray:
@@ -59,4 +72,4 @@ def _as_3d(array: np.ndarray) -> np.ndarray:
     return np.hstack([array, np.zeros((array.shape[0], 3 - array.shape[1]))])
 
 
-__all__ = ["write_nodal_results"]
+__all__ = ["LARGE_MESH_NODES", "write_nodal_results", "write_npz"]

@@ -1,0 +1,135 @@
+"""The oracle's CG + pyamg solve phase under alternative pyamg settings, side by side.
+
+Run (from the repository):
+    .venv/bin/python benchmarks/amg_settings.py [--n0 10] [--level 1] [--variants a,b] [--repeats 1]
+
+One process builds cantilever3d once (default n0 = 10, level 1: 263,883 dofs; level 2:
+1,013,643), assembles the eliminated system CG solves (``reference.solve.static_system``),
+then solves it with each variant of ``VARIANTS`` in turn (``repeats`` rounds, interleaved),
+to rtol 1e-8 as ``femcheck bench --scale`` does. Printed per variant (medians): the BSR
+conversion, the hierarchy's setup, the CG iterations' time, their sum (the oracle's solve
+phase less its residual check), the iterations, the levels and the operator complexity,
+and the true relative residual. Measure with nothing else running.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import cases  # noqa: E402
+from contracts.rigid_modes import rigid_body_modes  # noqa: E402
+from reference.linear_solvers import AMG_SETTINGS_3D, relative_residual  # noqa: E402
+from reference.solve import static_system  # noqa: E402
+
+RTOL = 1e-8
+_JACOBI = ("jacobi", {"omega": 4.0 / 3.0})
+_FILTERED = ("jacobi", {"omega": 4.0 / 3.0, "filter_entries": True, "weighting": "local"})
+_SGS = ("block_gauss_seidel", {"sweep": "symmetric"})
+
+#: name -> (matrix format, smoothed_aggregation_solver keywords, accelerator)
+VARIANTS = {
+    "current": ("bsr", dict(AMG_SETTINGS_3D), "scipy-cg"),
+    "csr": ("csr", dict(AMG_SETTINGS_3D), "scipy-cg"),
+    "pyamg-cg": ("bsr", dict(AMG_SETTINGS_3D), "pyamg-cg"),
+    "theta0.05": ("bsr", {**AMG_SETTINGS_3D, "strength": ("symmetric", {"theta": 0.05})},
+                  "scipy-cg"),
+    "max_coarse1000": ("bsr", {**AMG_SETTINGS_3D, "max_coarse": 1000}, "scipy-cg"),
+    "filtered-P": ("bsr", {**AMG_SETTINGS_3D, "smooth": _FILTERED}, "scipy-cg"),
+    "jacobi-P-1": ("bsr", {**AMG_SETTINGS_3D, "smooth": ("jacobi", {"omega": 4.0 / 3.0,
+                                                                     "degree": 1})}, "scipy-cg"),
+    "no-P-smooth": ("bsr", {**AMG_SETTINGS_3D, "smooth": None}, "scipy-cg"),
+    "jacobi-relax": ("bsr", {**AMG_SETTINGS_3D,
+                             "presmoother": ("block_jacobi", {"omega": 0.5, "iterations": 2}),
+                             "postsmoother": ("block_jacobi", {"omega": 0.5, "iterations": 2})},
+                     "scipy-cg"),
+    "sgs-2": ("bsr", {**AMG_SETTINGS_3D,
+                      "presmoother": ("block_gauss_seidel", {"sweep": "symmetric",
+                                                             "iterations": 2}),
+                      "postsmoother": ("block_gauss_seidel", {"sweep": "symmetric",
+                                                              "iterations": 2})}, "scipy-cg"),
+    "gs-forward-backward": ("bsr", {**AMG_SETTINGS_3D,
+                                    "presmoother": ("block_gauss_seidel", {"sweep": "forward"}),
+                                    "postsmoother": ("block_gauss_seidel", {"sweep": "backward"})},
+                            "scipy-cg"),
+    "pyamg-defaults": ("bsr", {}, "scipy-cg"),
+}
+
+
+def solve_with(A: sp.csr_matrix, b: np.ndarray, B: np.ndarray, variant: str) -> dict:
+    """One solve with ``variant``: its phases' times, iterations and hierarchy."""
+    import pyamg
+
+    matrix_format, settings, accelerator = VARIANTS[variant]
+    start = time.perf_counter()
+    M = sp.bsr_matrix(A, blocksize=(3, 3)) if matrix_format == "bsr" else A
+    converted = time.perf_counter()
+    hierarchy = pyamg.smoothed_aggregation_solver(M, B=B, symmetry="hermitian", **settings)
+    built = time.perf_counter()
+    iterations = 0
+
+    def count(_):
+        nonlocal iterations
+        iterations += 1
+
+    if accelerator == "pyamg-cg":
+        residuals: list[float] = []
+        x = hierarchy.solve(b, tol=RTOL, accel="cg", maxiter=2000, residuals=residuals)
+        iterations = len(residuals) - 1
+    else:
+        tolerance = "rtol" if "rtol" in inspect.signature(spla.cg).parameters else "tol"
+        x, _ = spla.cg(A, b, M=hierarchy.aspreconditioner(cycle="V"), maxiter=2000,
+                       callback=count, atol=0.0, **{tolerance: RTOL})
+    solved = time.perf_counter()
+    return {"convert s": converted - start, "setup s": built - converted,
+            "cg s": solved - built, "total s": solved - start, "its": iterations,
+            "levels": len(hierarchy.levels),
+            "op. complexity": hierarchy.operator_complexity(),
+            "residual": relative_residual(A, x, b)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n0", type=int, default=10, help="cantilever3d's n0 parameter")
+    parser.add_argument("--level", type=int, default=1)
+    parser.add_argument("--variants", default=",".join(VARIANTS),
+                        help=f"comma-separated, of: {', '.join(VARIANTS)}")
+    parser.add_argument("--repeats", type=int, default=1, help="interleaved rounds")
+    args = parser.parse_args(argv)
+    variants = args.variants.split(",")
+    unknown = [name for name in variants if name not in VARIANTS]
+    if unknown:
+        parser.error(f"unknown variant {unknown[0]!r}; valid: {', '.join(VARIANTS)}")
+
+    problem = cases.build("cantilever3d", args.level, n0=args.n0)
+    system = static_system(problem, "elimination")
+    A, b = sp.csr_matrix(system.A), system.b
+    B = rigid_body_modes(problem.mesh.points)
+    print(f"cantilever3d n0={args.n0} level {args.level}: {problem.n_dofs:,} dofs, "
+          f"CG to rtol {RTOL:g}", flush=True)
+    runs: dict[str, list[dict]] = {name: [] for name in variants}
+    for _ in range(args.repeats):
+        for name in variants:
+            runs[name].append(solve_with(A, b, B, name))
+            print(f"  {name}: {runs[name][-1]}", file=sys.stderr, flush=True)
+    columns = list(next(iter(runs.values()))[0])
+    print("| variant | " + " | ".join(columns) + " |")
+    print("|---" * (len(columns) + 1) + "|")
+    for name, results in runs.items():
+        medians = [statistics.median(result[column] for result in results) for column in columns]
+        print(f"| {name} | " + " | ".join(f"{value:.3g}" for value in medians) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
