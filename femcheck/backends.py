@@ -95,6 +95,20 @@ class DaskBackend:
         """The task slots of the cluster's workers, as they are now."""
         return max(1, sum(self.client.nthreads().values()))
 
+    def task_resources(self, n_ranks: int) -> dict | None:
+        """What a task asks of its worker. When the workers advertise a ``cores`` resource
+        (``dask worker --resources cores=C``), every task asks for as many cores as it has
+        ranks, so that Dask starts an MPI run only where that many cores are free and never
+        beside more tasks than the worker has cores. Without it (or when no worker offers
+        that many), nothing: the harness's ``--jobs`` count is then the only bound, exact
+        on one machine."""
+        offered = [info.get("resources", {}).get("cores", 0)
+                   for info in self.client.scheduler_info().get("workers", {}).values()]
+        n_cores = max(1, n_ranks)
+        if not any(cores >= n_cores for cores in offered):
+            return None
+        return {"cores": n_cores}
+
     def solve(self, adapter: str, spec: dict, options: dict | None = None,
               timeout: float = 600.0, n_ranks: int = 1) -> Solution:
         from adapters.isolation import solution_file_isolated
@@ -105,7 +119,8 @@ class DaskBackend:
         level = int(args[1]) if len(args) > 1 and isinstance(args[1], int) else -1
         try:
             future = self.client.submit(solution_file_isolated, adapter, spec, options or {},
-                                        timeout, n_ranks, pure=False)
+                                        timeout, n_ranks, pure=False,
+                                        resources=self.task_resources(n_ranks))
             with self._lock:
                 self._futures.add(future)
             try:

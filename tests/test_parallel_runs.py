@@ -14,7 +14,7 @@ import pytest
 
 from femcheck.cli import main
 from femcheck.harness import run_suite
-from femcheck.runner import Selection
+from femcheck.runner import Selection, problem_spec
 
 # Columns that describe how a run went, not what it computed: times, memory, and whether
 # the result came from the cache.
@@ -108,6 +108,42 @@ def test_a_dask_local_cluster_gives_the_serial_checks_and_fills_the_cache(tmp_pa
             if solution.ok:
                 assert np.array_equal(dask_run.solutions[name].displacement,
                                       solution.displacement)
+
+
+@needs_dask
+@pytest.mark.mpi
+def test_mpi_tasks_ask_dask_for_as_many_cores_as_ranks_where_workers_offer_them():
+    from distributed import LocalCluster
+
+    from femcheck.backends import DaskBackend
+
+    # one worker with 2 threads and 2 "cores": a 2-rank run asks for both, a serial one
+    # for one; 3 ranks is more than any worker offers, so it is sent without the request
+    # (it would otherwise wait for ever)
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=True,
+                      dashboard_address=None, resources={"cores": 2}) as cluster:
+        backend = DaskBackend(cluster.scheduler_address, jobs=2)
+        try:
+            assert backend.task_resources(2) == {"cores": 2}
+            assert backend.task_resources(1) == {"cores": 1}
+            assert backend.task_resources(3) is None
+            spec = problem_spec("square", 1, {})
+            serial = backend.solve("reference", spec, {}, timeout=120, n_ranks=1)
+            assert serial.ok, serial.reason
+            # the request is one the worker can grant: the 2-rank run starts and finishes
+            parallel = backend.solve("fenicsx", spec, {"solver": "direct"}, timeout=180,
+                                     n_ranks=2)
+            assert parallel.ok, parallel.reason
+        finally:
+            backend.close()
+    # workers that offer no cores: no request, only --jobs bounds the runs
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:
+        backend = DaskBackend(cluster.scheduler_address, jobs=1)
+        try:
+            assert backend.task_resources(2) is None
+        finally:
+            backend.close()
 
 
 @needs_dask
