@@ -10,8 +10,10 @@ linear solves' round-off floor 1e-10. The Newton iterations of each step are rep
 side by side (they differ with each code's strategy; they are not checked).
 
 The diagnosis names the mismatches users hit: another energy (StVK against Neo-Hookean),
-or a linear solve labelled nonlinear (its steps are λ·u_linear, and its difference to the
-oracle grows as the load squared).
+a linear solve labelled nonlinear (its steps are λ·u_linear, and its difference to the
+oracle grows as the load squared), or another plane mode: a 2D code that uses the plane-
+stress λ* = 2λμ/(λ + 2μ) in the plane-strain kinematics (what "plane stress" means in
+most hand-written hyperelastic forms) where the Problem says plane strain.
 """
 
 from __future__ import annotations
@@ -102,8 +104,27 @@ def diagnose_nonlinear(problem: Problem, solution: Solution, oracle: Solution) -
     try:
         alternative = solve_nonlinear(problem, law=other).displacement
     except FloatingPointError:  # the other law fails here (an inverted element): not it
-        return None
-    if _relative(u, alternative) <= MATCH:
+        alternative = None
+    if alternative is not None and _relative(u, alternative) <= MATCH:
         return (f"solved with the {other} energy instead of {problem.material.law} (matches the "
                 f"oracle's {other} solve to {_relative(u, alternative):.0e})")
+    if problem.dim == 2 and problem.material.plane == "strain":
+        try:
+            plane_stress = solve_nonlinear(plane_stress_equivalent(problem)).displacement
+        except FloatingPointError:
+            return None
+        if _relative(u, plane_stress) <= MATCH:
+            return (f"computed in plane stress, not the Problem's plane strain: the displacement "
+                    f"is the oracle's with the plane-stress λ* = 2λμ/(λ+2μ) (to "
+                    f"{_relative(u, plane_stress):.0e}); {problem.material.law} in 2D here is "
+                    "plane strain (E₃₃ = 0, the 3D λ)")
     return None
+
+
+def plane_stress_equivalent(problem: Problem) -> Problem:
+    """The plane-strain Problem whose Lamé parameters are plane stress's (λ*, μ): E' =
+    E(1 + 2ν)/(1 + ν)², ν' = ν/(1 + ν) give μ' = μ and λ' = 2λμ/(λ + 2μ) = νE/(1 − ν²)."""
+    E, nu = problem.material.E, problem.material.nu
+    material = replace(problem.material, E=E * (1.0 + 2.0 * nu) / (1.0 + nu) ** 2,
+                       nu=nu / (1.0 + nu))
+    return replace(problem, material=material)

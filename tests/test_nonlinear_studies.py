@@ -1,12 +1,21 @@
-"""The nonlinear studies of ``femcheck stress``: large rotation (the slides' artifact), and
-their negative tests (a code whose energy is not rotation invariant must fail)."""
+"""The nonlinear studies of ``femcheck stress`` (large rotation, the slides' artifact) and the
+plane-mode diagnosis, with their negative tests (a code whose energy is not rotation
+invariant, or that solves in plane stress, must fail and be named)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from hyperelastic_contract import problem_and_oracle, solved
 
+import cases
 from adapters import get_adapter
+from femcheck.nonlinear_steps import (
+    diagnose_nonlinear,
+    newton_tolerance,
+    plane_stress_equivalent,
+    step_comparison,
+)
 from femcheck.stress.rigid_rotation import (
     ANGLES,
     linear_rotation_energy,
@@ -90,3 +99,34 @@ def test_getfem_solves_a_problem_with_every_dof_prescribed():
     assert solution.status == "ok", solution.reason
     assert solution.strain_energy == pytest.approx(linear_rotation_energy(problem, 90.0),
                                                    rel=1e-10, abs=0.0)
+
+
+# --- the plane-mode diagnosis -----------------------------------------------------------
+
+
+def test_the_plane_stress_equivalent_has_the_plane_stress_lame_parameters():
+    from adapters.lame import lame_parameters
+
+    problem = cases.build("bending2d", 0)
+    equivalent = plane_stress_equivalent(problem)
+    assert lame_parameters(equivalent.material, 2) == pytest.approx(
+        lame_parameters(problem.material, 2, "stress"), rel=1e-14)
+
+
+@pytest.mark.parametrize("key", ["bending2d-stvk", "compression2d"])
+def test_a_nonlinear_solve_in_plane_stress_is_named(key):
+    """Negative test: scikit-fem with the plane-stress λ* where the Problem is plane strain
+    (tests/fault_adapters.py's WrongPlaneModeAdapter) fails the step comparison and the
+    diagnosis names the plane mode, not the law."""
+    problem, oracle = problem_and_oracle(key)
+    wrong = solved("tests.fault_adapters:WrongPlaneModeAdapter", problem)
+    tolerance, _ = newton_tolerance(problem, oracle)
+    assert step_comparison(problem, wrong, oracle).max_relative > 1e2 * tolerance
+    sentence = diagnose_nonlinear(problem, wrong, oracle)
+    assert sentence is not None and sentence.startswith("computed in plane stress"), sentence
+
+
+@pytest.mark.parametrize("key", ["bending2d-stvk", "compression2d"])
+def test_a_correct_nonlinear_solve_has_no_diagnosis(key):
+    problem, oracle = problem_and_oracle(key)
+    assert diagnose_nonlinear(problem, solved("skfem", problem), oracle) is None
