@@ -272,11 +272,18 @@ class KratosAdapter(FrameworkMatrices, Adapter):
     distributions = ("KratosMultiphysics", "KratosStructuralMechanicsApplication",
                      "KratosLinearSolversApplication", "KratosConstitutiveLawsApplication",
                      "numpy", "scipy")
-    capabilities = frozenset({
+    linear_capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
-        *iterative_solvers,
+        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
     })
+
+    @property
+    def capabilities(self) -> frozenset[str]:
+        """The hyperelastic laws only with ConstitutiveLawsApplication installed (a
+        distribution of its own: without it the cases skip, they do not fail)."""
+        if distribution_version("KratosConstitutiveLawsApplication") == "not installed":
+            return self.linear_capabilities
+        return self.linear_capabilities | {"stvk", "neo_hookean"}
 
     def available(self) -> tuple[bool, str]:
         return module_available("KratosMultiphysics.StructuralMechanicsApplication", "Kratos")

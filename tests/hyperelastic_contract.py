@@ -22,6 +22,7 @@ import pytest
 
 import cases
 from adapters import get_adapter
+from adapters.skips import skip_reason
 from contracts.problem import Dirichlet, Material, Mesh, Problem
 from contracts.solution import Solution
 from femcheck.nonlinear_steps import diagnose_nonlinear, newton_tolerance, step_comparison
@@ -81,11 +82,11 @@ def inverting_block() -> Problem:
 def assert_inverting_step_fails(adapter_name: str) -> None:
     """Negative test: the inverting block is a failed Solution naming the load factor,
     never NaNs reported as a result."""
-    adapter = get_adapter(adapter_name)
-    ok, reason = adapter.available()
-    if not ok:
+    adapter, problem = get_adapter(adapter_name), inverting_block()
+    reason = skip_reason(adapter, problem)
+    if reason:
         pytest.skip(reason)
-    solution = adapter.solve(inverting_block(), {})
+    solution = adapter.solve(problem, {})
     assert solution.status == "failed"
     assert "load factor 1" in solution.reason
 
@@ -106,10 +107,11 @@ def one_cell_at(F: np.ndarray, law: str) -> Problem:
 
 
 def solved(adapter_name: str, problem: Problem, options: dict | None = None) -> Solution:
-    """The adapter's successful Solution (the test skips when the framework is missing)."""
+    """The adapter's successful Solution (the test skips when the framework is missing or
+    lacks the law here)."""
     adapter = get_adapter(adapter_name)
-    ok, reason = adapter.available()
-    if not ok:
+    reason = skip_reason(adapter, problem)
+    if reason:
         pytest.skip(reason)
     solution = adapter.solve(problem, options or {})
     assert solution.status == "ok", solution.reason

@@ -128,6 +128,8 @@ def kratos_law_at(F: np.ndarray, law: str) -> tuple[float, float, float, float]:
     from adapters.kratos_nonlinear import TOTAL_LAGRANGIAN, hyperelastic_law, set_state
     from adapters.lame import lame_parameters
 
+    if law not in get_adapter(ADAPTER).capabilities:
+        pytest.skip("Kratos' ConstitutiveLawsApplication is not installed")
     KM, _ = kratos()
     problem = one_cell_at(F, law)
     dim = problem.dim
