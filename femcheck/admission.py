@@ -65,6 +65,7 @@ def check_solution(solution: object, problem: Problem) -> None:
         _finite_number(name, getattr(solution, name))
     _energy_not_negative(solution.strain_energy, solution.external_work)
     _check_steps(solution, shape)
+    _no_inverted_element(solution, problem)
     if solution.solver is not None and not isinstance(solution.solver, SolverInfo):
         raise Inadmissible(f"solver is a {type(solution.solver).__name__}, "
                            "expected a SolverInfo or None")
@@ -88,6 +89,29 @@ def _check_steps(solution: Solution, shape: tuple[int, int]) -> None:
                                "per load step")
         for k, field in enumerate(values):
             _nodal_field(f"{name}[{k}]", field, shape, required=True)
+
+
+def _no_inverted_element(solution: Solution, problem: Problem) -> None:
+    """A finite-strain equilibrium keeps every element right side out: J = det F > 0 at
+    every step (StVK's energy is finite for J ≤ 0, so a code may converge to a mirrored,
+    inverted state and call it a solution; the oracle refuses one, see
+    reference.nonlinear.newton). J per element is its deformed over its reference measure."""
+    from contracts.geometry import signed_measures
+
+    if not problem.nonlinear:
+        return
+    points, cells = problem.mesh.points, problem.mesh.cells
+    reference = signed_measures(points, cells)
+    fields = (solution.step_displacements if solution.step_displacements is not None
+              else [solution.displacement])
+    factors = [step.load_factor for step in solution.steps] or [1.0]
+    for factor, field in zip(factors, fields):
+        J = signed_measures(points + np.asarray(field, dtype=float), cells) / reference
+        if not np.all(J > 0.0):
+            element = int(np.flatnonzero(~(J > 0.0))[0])
+            raise Inadmissible(f"element {element} inverted at load factor {factor:g}: "
+                               f"J = det F = {J[element]:.3e} ≤ 0 (a {problem.material.law} "
+                               "equilibrium must keep every element right side out)")
 
 
 def _nodal_field(name: str, values: object, shape: tuple[int, int],

@@ -23,7 +23,15 @@ from femcheck.stress.rigid_rotation import (
     rotation_study,
     round_off_bound,
 )
-from femcheck.stress.studies import rotation_findings
+from femcheck.stress.strong_compression import (
+    compression_study,
+    peak_stretch,
+    squeezed_block,
+    stretches,
+    stvk_peak,
+    uniaxial_force,
+)
+from femcheck.stress.studies import compression_findings, rotation_findings
 
 # --- large rotation ----------------------------------------------------------------------
 
@@ -130,3 +138,75 @@ def test_a_nonlinear_solve_in_plane_stress_is_named(key):
 def test_a_correct_nonlinear_solve_has_no_diagnosis(key):
     problem, oracle = problem_and_oracle(key)
     assert diagnose_nonlinear(problem, solved("skfem", problem), oracle) is None
+
+
+# --- StVK under strong compression ------------------------------------------------------
+
+
+def test_stvk_peak_is_found_at_one_over_root_three_through_the_frameworks():
+    table = compression_study(steps=20, adapters=("reference", "skfem"))
+    findings = compression_findings(table)
+    statuses = [status for status, _ in findings]
+    # per adapter: forces ok + the StVK peak (a warning: the law's weakness), NH ok + ok
+    assert statuses == ["ok", "warn", "ok", "warn", "ok", "ok", "ok", "ok"], findings
+    assert all("1/√3 = 0.577350" in text for status, text in findings if status == "warn")
+
+
+def test_the_peak_of_a_cubic_is_found_exactly_and_a_monotone_force_has_none():
+    problem = squeezed_block("stvk")
+    s = stretches(problem)
+    found = peak_stretch(s, uniaxial_force("stvk", s, problem))
+    assert found == pytest.approx(stvk_peak(problem), rel=1e-12)
+    assert np.isnan(peak_stretch(s, uniaxial_force("neo_hookean", s, problem))[0])
+
+
+def test_a_wrong_peak_is_a_failure():
+    """Negative test: forces of a code whose StVK modulus is 10 % off peak at the same
+    stretch but with another force, which must fail (not pass as the known weakness)."""
+    table = compression_study(laws=("stvk",), steps=20, adapters=("reference",))
+    table["force"] *= 1.1
+    statuses = [status for status, _ in compression_findings(table)]
+    assert statuses == ["fail", "fail"]
+
+
+def test_squeezing_through_zero_is_refused():
+    with pytest.raises(ValueError, match="final_stretch"):
+        squeezed_block("stvk", final_stretch=-0.1)
+
+
+def _inverted_compression():
+    """compression2d under StVK at p = 3 > its limit load: no right-side-out equilibrium."""
+    return cases.build("compression2d", 0, law="stvk", p=3.0, steps=8)
+
+
+def test_an_inverted_equilibrium_is_not_admitted():
+    """Negative test: a Solution whose last step turns an element inside out (the block's
+    top pushed below its bottom) is refused at admission, naming the element and step."""
+    from dataclasses import replace
+
+    from femcheck.admission import admit
+
+    problem, oracle = problem_and_oracle("compression2d")
+    flipped = oracle.step_displacements.copy()
+    flipped[-1, :, 1] = -2.0 * problem.mesh.points[:, 1]
+    bad = replace(oracle, step_displacements=flipped, displacement=flipped[-1])
+    result = admit(bad, problem, "flipper")
+    assert result.status == "failed"
+    assert "inverted at load factor 1" in result.reason and "J = det F" in result.reason
+    assert admit(oracle, problem, "reference").status == "ok"
+
+
+@pytest.mark.fenicsx
+def test_fenicsx_inverted_stvk_equilibrium_is_refused():
+    """FEniCSx's Newton converges on StVK's compression2d beyond the limit load to a mirrored
+    state (J ≈ −1.08) and reports it as ok; the oracle refuses it (InvertedElement), and so
+    must admission."""
+    from femcheck.admission import admit
+
+    problem = _inverted_compression()
+    adapter = get_adapter("fenicsx")
+    ok, reason = adapter.available()
+    if not ok:
+        pytest.skip(reason)
+    solution = adapter.solve(problem, {})
+    assert "inverted" in admit(solution, problem, "fenicsx").reason

@@ -1,6 +1,6 @@
 """``femcheck stress``: numerical-stability stress tests, written as a report.
 
-Six studies (``--studies``, default all), each a core function in its own module that
+Seven studies (``--studies``, default all), each a core function in its own module that
 returns tables, judged as findings in ``studies`` and written by ``study_page``:
 
 - ``critical_step`` (femcheck.stress.critical_step): explicit Euler's critical step by
@@ -15,7 +15,10 @@ returns tables, judged as findings in ``studies`` and written by ``study_page``:
   and cap meshes against the L2/H1 errors;
 - ``rotation`` (femcheck.stress.rigid_rotation): a bar turned rigidly by 10°–180° through
   its Dirichlet data, through every capable adapter: the linear model's energy against
-  2(λ+μ)(1 − cos θ)²V, StVK's and Neo-Hookean's against round-off.
+  2(λ+μ)(1 − cos θ)²V, StVK's and Neo-Hookean's against round-off;
+- ``compression`` (femcheck.stress.strong_compression): a block in uniaxial strain squeezed
+  to s = 0.2 through every capable adapter: StVK's force peaks at s = 1/√3 (found and
+  named), Neo-Hookean's grows without bound.
 
 Each finding is "ok" (as theory predicts), "warn" (a limitation a user must know about:
 locking, a tolerance that stops working at some scale) or "fail" (femcheck, the oracle or

@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from .study_figures import (
+    draw_compression,
     draw_critical_steps,
     draw_lines,
     draw_rotation_energies,
@@ -52,9 +53,11 @@ SIZES: dict[str, dict[str, dict]] = {
                         moduli=(1e-3, 1.0, 1e12), lengths=(1e-6, 1.0, 1e6)),
         "quality": dict(n=4, ratios=(1, 4, 16), perturbations=(0.0, 0.3), tet_level=0),
         "rotation": dict(dims=(2,), adapters=("reference", "skfem")),
+        "compression": dict(steps=20, adapters=("reference", "skfem")),
     },
     "default": {name: {} for name in
-                ("critical_step", "locking", "conditioning", "scaling", "quality", "rotation")},
+                ("critical_step", "locking", "conditioning", "scaling", "quality", "rotation",
+                 "compression")},
 }
 
 
@@ -311,6 +314,68 @@ def rotation_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     return findings
 
 
+def study_compression(options: dict, folder: Path) -> StudyResult:
+    from femcheck.stress.strong_compression import compression_study
+
+    table = compression_study(**options)
+    return StudyResult("compression",
+                       "StVK under strong compression against Neo-Hookean (uniaxial strain)",
+                       {"compression": table}, compression_findings(table),
+                       [plot_to_file(folder / "compression.png",
+                                     lambda ax: draw_compression(ax, table))])
+
+
+#: every node is prescribed, so F = diag(1, s) exactly: forces agree with the closed forms
+#: to round-off (the linear direct solves' floor)
+COMPRESSION_RTOL = 1e-10
+#: a least-squares cubic through samples of a cubic is exact up to round-off times the
+#: conditioning of its (scaled) Vandermonde system, far below this
+PEAK_TOLERANCE = 1e-8
+
+
+def compression_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
+    """Per law × adapter: the forces against the closed forms; StVK's peak stretch and force
+    found from the code's forces against 1/√3 and −(λ+2μ)/(3√3) (named as a warning: the
+    law's known weakness); Neo-Hookean's force monotone."""
+    from femcheck.stress.strong_compression import peak_stretch, squeezed_block, stvk_peak
+
+    findings = []
+    for (law, adapter), part in table.groupby(["law", "adapter"], sort=False):
+        where = f"{law} through {adapter}"
+        if (part["status"] != "ok").any():
+            findings.append(("fail", f"{where}: the solve failed: {part['reason'].iloc[0]}"))
+            continue
+        scale = float(part["expected_force"].abs().max())
+        off = float((part["force"] - part["expected_force"]).abs().max()) / scale
+        findings.append(("ok" if off <= COMPRESSION_RTOL else "fail",
+                         f"{where}: the top force at {len(part)} stretches down to "
+                         f"s = {part['stretch'].min():.2g} matches the closed form P_yy(s) to "
+                         f"{off:.1e} of its largest (allowed {COMPRESSION_RTOL:g}: every node "
+                         "prescribed, F exact)"))
+        s, force = part["stretch"].to_numpy(), part["force"].to_numpy()
+        if law == "stvk":
+            found_s, found_force = peak_stretch(s, force)
+            exact_s, exact_force = stvk_peak(squeezed_block())
+            agrees = (abs(found_s - exact_s) <= PEAK_TOLERANCE
+                      and abs(found_force / exact_force - 1.0) <= PEAK_TOLERANCE)
+            findings.append(("warn" if agrees else "fail",
+                             f"{where}: StVK LOSES CONVEXITY under compression — the force peaks "
+                             f"at stretch {found_s:.6f} (analytic 1/√3 = {exact_s:.6f}) with "
+                             f"{found_force:.4g} (analytic −(λ+2μ)/(3√3) = {exact_force:.4g}), "
+                             f"then falls to {force[-1]:.3g} at s = {s[-1]:.2g}; squashed flat an "
+                             f"element costs only (λ+2μ)/8 per volume, so nothing stops it "
+                             f"inverting (energy at s = {s[-1]:.2g}: "
+                             f"{part['energy_per_volume'].iloc[-1]:.3g}; peak within "
+                             f"{PEAK_TOLERANCE:g})"))
+        else:
+            monotone = bool(np.all(np.diff(force) < 0.0))
+            findings.append(("ok" if monotone else "fail",
+                             f"{where}: the compressive force grows monotonically to "
+                             f"{force[-1]:.3g} at s = {s[-1]:.2g} (energy "
+                             f"{part['energy_per_volume'].iloc[-1]:.3g}; ψ → ∞ as J → 0)"))
+    return findings
+
+
 STUDIES: dict[str, Callable[[dict, Path], StudyResult]] = {
     "critical_step": study_critical_step,
     "locking": study_locking,
@@ -318,4 +383,5 @@ STUDIES: dict[str, Callable[[dict, Path], StudyResult]] = {
     "scaling": study_scaling,
     "quality": study_quality,
     "rotation": study_rotation,
+    "compression": study_compression,
 }

@@ -84,3 +84,20 @@ def draw_rotation_energies(ax, table: pd.DataFrame) -> None:
     ax.set_xlabel("rigid rotation θ (degrees)")
     ax.set_ylabel("strain energy |U| (grey: round-off bound)")
     ax.legend(fontsize=5, ncol=3)
+
+
+def draw_compression(ax, table: pd.DataFrame) -> None:
+    """Top force against stretch per law and adapter (markers), the closed forms (lines) and
+    StVK's analytic peak stretch 1/√3 (dotted)."""
+    ok = table[table["status"] == "ok"]
+    for (law, adapter), part in ok.groupby(["law", "adapter"], sort=False):
+        ax.plot(part["stretch"], part["force"], "o" if law == "stvk" else "s", ms=3,
+                label=f"{law} {adapter}")
+    for law, part in ok.groupby("law", sort=False):
+        first = part[part["adapter"] == part["adapter"].iloc[0]]
+        ax.plot(first["stretch"], first["expected_force"], "-", lw=1, label=f"{law} closed form")
+    ax.axvline(1.0 / np.sqrt(3.0), color="grey", ls=":", label="s = 1/√3")
+    ax.invert_xaxis()
+    ax.set_xlabel("stretch s (compression →)")
+    ax.set_ylabel("top force P_yy × width")
+    ax.legend(fontsize=6, ncol=2)
