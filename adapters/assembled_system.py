@@ -6,20 +6,25 @@ component c. From there everything is framework-independent: the load vector (a 
 field g integrated exactly is M g, M the P1 mass matrix), the Dirichlet data, the
 condensed system K_ff u_f = f_f − K_fc ū, its relative residual, and the Solution (energy
 ½uᵀKu, work fᵀu, reactions K u − f with the framework's own K). Node order is checked,
-never assumed: ``check_node_coordinates``. Used by scikit-fem, NGSolve, FElupe, Nutils,
-MFEM, GetFEM and Kratos.
+never assumed: ``check_node_coordinates``. ``timed_solve`` runs the four timed phases
+(mesh, assembly, solve, postprocess) that every such adapter's ``solve`` shares, with the
+framework's own parts passed in. Used by scikit-fem, NGSolve, FElupe, Nutils, MFEM, GetFEM,
+Kratos and SfePy.
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, TypeVar
 
 import numpy as np
 import scipy.sparse as sp
 
 from contracts.problem import Problem, nodal_field
 from contracts.solution import Solution, SolverInfo, peak_memory_mb
+
+Model = TypeVar("Model")
 
 
 @dataclass
@@ -134,3 +139,49 @@ def solution_of(adapter: str, problem: Problem, system: LinearSystem, u_free: np
         solver=info, n_dofs=problem.n_dofs, versions=versions,
         peak_memory_mb=peak_memory_mb(),
     )
+
+
+#: The solve phase: (model, system, K_ff, f_f − K_fc ū, free dofs) → (u on the free dofs,
+#: SolverInfo), or (None, info) when the framework returned no iterate (a failed solve).
+SolveStep = Callable[[Model, LinearSystem, sp.csr_matrix, np.ndarray, np.ndarray],
+                     tuple[np.ndarray | None, SolverInfo]]
+
+
+def timed_solve(adapter: str, problem: Problem, build: Callable[[], Model],
+                assemble: Callable[[Model], LinearSystem], solve: SolveStep,
+                versions: Callable[[], dict[str, str]],
+                condense: Callable[[LinearSystem], tuple[sp.csr_matrix, np.ndarray, np.ndarray]]
+                = condensed) -> Solution:
+    """The linear solve of an assembled adapter in its four timed phases.
+
+    mesh: ``build()``, the framework's mesh, space and dof map (its model); assembly:
+    ``assemble(model)``, the LinearSystem in the framework's dofs, then ``condense`` to the
+    free dofs; solve: ``solve(...)``; postprocess: the Solution (``solution_of``, versions
+    included). A solve that returns no iterate gives a failed Solution naming the solver,
+    its rtol and its iterations, with the timings so far.
+    """
+    timings = {}
+    start = time.perf_counter()
+    model = build()
+    timings["mesh"] = time.perf_counter() - start
+
+    start = time.perf_counter()
+    system = assemble(model)
+    A, b, free = condense(system)
+    timings["assembly"] = time.perf_counter() - start
+
+    start = time.perf_counter()
+    u_free, info = solve(model, system, A, b, free)
+    timings["solve"] = time.perf_counter() - start
+    if u_free is None:
+        return Solution(adapter=adapter, case=problem.name, level=problem.level,
+                        status="failed",
+                        reason=f"{info.name} did not reach rtol {info.rtol} "
+                               f"in {info.iterations} iterations",
+                        solver=info, n_dofs=problem.n_dofs, timings=timings)
+
+    start = time.perf_counter()
+    solution = solution_of(adapter, problem, system, u_free, free, info, versions())
+    timings["postprocess"] = time.perf_counter() - start
+    solution.timings = timings
+    return solution

@@ -15,15 +15,18 @@ SolidBody mass matrix (density ρh) on the exact region.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from contracts.problem import Problem, nodal_field
 from contracts.rigid_modes import rigid_body_modes
 from contracts.solution import Solution
 
-from .assembled_system import check_node_coordinates, condensed, linear_system, solution_of
+from .assembled_system import (
+    LinearSystem,
+    check_node_coordinates,
+    linear_system,
+    timed_solve,
+)
 from .base import Adapter, distribution_version, module_available
 from .lame import thickness
 from .node_major import FrameworkMatrices, OwnMatrices
@@ -158,37 +161,33 @@ class FelupeAdapter(FrameworkMatrices, Adapter):
     def solve(self, problem: Problem, options: dict) -> Solution:
         import felupe
 
-        timings = {}
-        start = time.perf_counter()
-        mesh = felupe_mesh(problem)
-        field = felupe.FieldContainer([felupe.Field(region(mesh, problem.dim), dim=problem.dim)])
-        dof_of_node = dof_map(problem, mesh, field)
-        timings["mesh"] = time.perf_counter() - start
-
-        start = time.perf_counter()
-        K, _, f = felupe_matrices(problem, mesh, field, dof_of_node, options.get("plane"), False)
-        system = linear_system(problem, K, f, dof_of_node)
-        A, b, free = condensed(system)
-        timings["assembly"] = time.perf_counter() - start
-
-        start = time.perf_counter()
         solver = self.choose_solver(options, problem.n_dofs, problem.dim)
-        if solver in self.direct_solvers:
-            u_free, info = solve_direct(A, b)
-        else:
-            u_free, info = solve_cg_amg(A, b, rigid_body_modes(problem.mesh.points)[free],
-                                        float(options.get("rtol", 1e-10)),
-                                        int(options.get("maxiter", 2000)),
-                                        blocksize=node_blocks(free, problem.dim))
-        info.name = solver
-        timings["solve"] = time.perf_counter() - start
 
-        start = time.perf_counter()
-        versions = {d: distribution_version(d) for d in self.distributions}
-        solution = solution_of(self.name, problem, system, u_free, free, info, versions)
-        timings["postprocess"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        def build():
+            mesh = felupe_mesh(problem)
+            field = felupe.FieldContainer([felupe.Field(region(mesh, problem.dim),
+                                                        dim=problem.dim)])
+            return mesh, field, dof_map(problem, mesh, field)
+
+        def assemble(model) -> LinearSystem:
+            mesh, field, dof_of_node = model
+            K, _, f = felupe_matrices(problem, mesh, field, dof_of_node, options.get("plane"),
+                                      False)
+            return linear_system(problem, K, f, dof_of_node)
+
+        def solve_free(model, system, A, b, free):
+            if solver in self.direct_solvers:
+                u_free, info = solve_direct(A, b)
+            else:
+                u_free, info = solve_cg_amg(A, b, rigid_body_modes(problem.mesh.points)[free],
+                                            float(options.get("rtol", 1e-10)),
+                                            int(options.get("maxiter", 2000)),
+                                            blocksize=node_blocks(free, problem.dim))
+            info.name = solver
+            return u_free, info
+
+        return timed_solve(self.name, problem, build, assemble, solve_free,
+                           lambda: {d: distribution_version(d) for d in self.distributions})
 
     def own_matrices(self, problem: Problem, with_mass: bool) -> OwnMatrices:
         import felupe

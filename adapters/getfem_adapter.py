@@ -14,7 +14,6 @@ offered: in Debian 12's build it crashes on every matrix. The dynamics' mass is 
 from __future__ import annotations
 
 import re
-import time
 
 import numpy as np
 import scipy.sparse as sp
@@ -24,16 +23,14 @@ from contracts.solution import Solution, SolverInfo
 
 from .assembled_system import (
     check_node_coordinates,
-    condensed,
-    linear_system,
     load_vector,
     relative_residual,
-    solution_of,
+    timed_solve,
 )
 from .base import Adapter, module_available
 from .lame import lame_parameters, thickness
 from .mesh_maps import locate_facets
-from .node_major import FrameworkMatrices, OwnMatrices
+from .node_major import FrameworkMatrices, OwnMatrices, own_linear_system
 from .quiet import captured_stdout
 
 INTEGRATION = {2: "IM_TRIANGLE(2)", 3: "IM_TETRAHEDRON(2)"}  # exact for P1 × P1 loads
@@ -181,30 +178,15 @@ class GetfemAdapter(FrameworkMatrices, Adapter):
         return module_available("getfem", "GetFEM (Debian python3-getfem)")
 
     def solve(self, problem: Problem, options: dict) -> Solution:
-        dim, timings = problem.dim, {}
-        start = time.perf_counter()
-        model = GetfemModel(problem)
-        timings["mesh"] = time.perf_counter() - start
-
-        start = time.perf_counter()
-        own = model.own_matrices(options.get("plane"), with_mass=False)
-        system = linear_system(problem, own.K, own.f, own.dof_of_node)
-        A, b, free = condensed(system)
-        timings["assembly"] = time.perf_counter() - start
-
-        start = time.perf_counter()
-        solver = self.choose_solver(options, problem.n_dofs, dim)
-        u_free, info = solve_getfem(model.K_getfem, A, b, free, solver,
-                                    float(options.get("rtol", 1e-10)),
-                                    int(options.get("maxiter", 20000)))
-        timings["solve"] = time.perf_counter() - start
-
-        start = time.perf_counter()
-        solution = solution_of(self.name, problem, system, u_free, free, info,
-                               self.framework_versions())
-        timings["postprocess"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        solver = self.choose_solver(options, problem.n_dofs, problem.dim)
+        return timed_solve(self.name, problem, lambda: GetfemModel(problem),
+                           lambda model: own_linear_system(problem, model.own_matrices(
+                               options.get("plane"), with_mass=False)),
+                           lambda model, system, A, b, free: solve_getfem(
+                               model.K_getfem, A, b, free, solver,
+                               float(options.get("rtol", 1e-10)),
+                               int(options.get("maxiter", 20000))),
+                           self.framework_versions)
 
     def own_matrices(self, problem: Problem, with_mass: bool) -> OwnMatrices:
         return GetfemModel(problem).own_matrices(None, with_mass)

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import functools
 import json
-import time
 
 import numpy as np
 import scipy.sparse as sp
@@ -28,11 +27,11 @@ from contracts.problem import Problem, nodal_field
 from contracts.solution import Solution, SolverInfo
 
 from .assembled_system import (
+    LinearSystem,
     check_node_coordinates,
-    condensed,
     linear_system,
     relative_residual,
-    solution_of,
+    timed_solve,
 )
 from .base import Adapter, distribution_version, module_available
 from .lame import thickness
@@ -273,37 +272,34 @@ class KratosAdapter(FrameworkMatrices, Adapter):
 
     def solve(self, problem: Problem, options: dict) -> Solution:
         KM, _ = kratos()
-        timings = {}
         rtol, maxiter = float(options.get("rtol", 1e-10)), int(options.get("maxiter", 20000))
         solver_name = self.choose_solver(options, problem.n_dofs, problem.dim)
-        start = time.perf_counter()
-        model = KM.Model()
-        part, condition_groups = model_part(model, problem, options.get("plane"))
-        system = KratosSystem(part, linear_solver("skyline-lu", rtol, maxiter, problem.dim))
-        dof_of_node = dof_map(part, problem)
-        timings["mesh"] = time.perf_counter() - start
+        kratos_model = KM.Model()  # owns the model part: kept alive through the solve
 
-        start = time.perf_counter()
-        f = load_vector(system, problem, condition_groups, dof_of_node)
-        K, _ = system.build()
-        linear = linear_system(problem, K, f, dof_of_node)
-        for (node, component), fixed in np.ndenumerate(np.isin(dof_of_node, linear.constrained)):
-            if fixed:
-                part.GetNode(node + 1).Fix(getattr(KM, COMPONENTS[component]))
-        A, b, free = condensed(linear)
-        timings["assembly"] = time.perf_counter() - start
+        def build():
+            part, condition_groups = model_part(kratos_model, problem, options.get("plane"))
+            system = KratosSystem(part, linear_solver("skyline-lu", rtol, maxiter, problem.dim))
+            return part, condition_groups, system, dof_map(part, problem)
 
-        start = time.perf_counter()
-        dx, info = solve_kratos(system, f - K @ linear.prescribed, A, b, free, solver_name, rtol,
-                                maxiter, problem.dim)
-        timings["solve"] = time.perf_counter() - start
+        def assemble(model) -> LinearSystem:
+            part, condition_groups, system, dof_of_node = model
+            f = load_vector(system, problem, condition_groups, dof_of_node)
+            K, _ = system.build()
+            linear = linear_system(problem, K, f, dof_of_node)
+            for (node, component), fixed in np.ndenumerate(np.isin(dof_of_node,
+                                                                   linear.constrained)):
+                if fixed:
+                    part.GetNode(node + 1).Fix(getattr(KM, COMPONENTS[component]))
+            return linear
 
-        start = time.perf_counter()
-        solution = solution_of(self.name, problem, linear, dx[free], free, info,
-                               {name: distribution_version(name) for name in self.distributions})
-        timings["postprocess"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        def solve_free(model, linear, A, b, free):
+            dx, info = solve_kratos(model[2], linear.f - linear.K @ linear.prescribed, A, b, free,
+                                    solver_name, rtol, maxiter, problem.dim)
+            return dx[free], info
+
+        return timed_solve(self.name, problem, build, assemble, solve_free,
+                           lambda: {name: distribution_version(name)
+                                    for name in self.distributions})
 
     def own_matrices(self, problem: Problem, with_mass: bool) -> OwnMatrices:
         """K and f as ``solve`` builds them; M = ρ × Kratos' mass with DENSITY 1 (the density

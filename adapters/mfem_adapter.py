@@ -12,8 +12,6 @@ The dynamics' mass is MFEM's VectorMassIntegrator with ρh.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import scipy.sparse as sp
 
@@ -22,15 +20,13 @@ from contracts.solution import Solution, SolverInfo
 
 from .assembled_system import (
     check_node_coordinates,
-    condensed,
-    linear_system,
     load_vector,
     relative_residual,
-    solution_of,
+    timed_solve,
 )
 from .base import Adapter, distribution_version, module_available
 from .lame import lame_parameters, thickness
-from .node_major import FrameworkMatrices, OwnMatrices
+from .node_major import FrameworkMatrices, OwnMatrices, own_linear_system
 from .skfem_adapter import solve_direct
 
 #: MFEM's CG stops on the preconditioned residual √(rᵀBr); the Euclidean one is checked
@@ -176,34 +172,22 @@ class MfemAdapter(FrameworkMatrices, Adapter):
         return module_available("mfem.ser", "PyMFEM")
 
     def solve(self, problem: Problem, options: dict) -> Solution:
-        timings = {}
-        start = time.perf_counter()
-        model = MfemModel(problem)
-        timings["mesh"] = time.perf_counter() - start
-
-        start = time.perf_counter()
-        own = model.own_matrices(options.get("plane"), with_mass=False)
-        system = linear_system(problem, own.K, own.f, own.dof_of_node)
-        A, b, free = condensed(system)
-        timings["assembly"] = time.perf_counter() - start
-
-        start = time.perf_counter()
         solver = self.choose_solver(options, problem.n_dofs, problem.dim)
-        if solver == "superlu-scipy":
-            u_free, info = solve_direct(A, b)
-            info.name = solver
-        else:
-            u_free, info = solve_cg_gs(A, b, float(options.get("rtol", 1e-10)),
-                                       int(options.get("maxiter", 20000)))
-        timings["solve"] = time.perf_counter() - start
 
-        start = time.perf_counter()
-        solution = solution_of(self.name, problem, system, u_free, free, info,
-                               {"mfem": distribution_version("mfem"), "numpy": np.__version__,
-                                "scipy": distribution_version("scipy")})
-        timings["postprocess"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        def solve_free(model, system, A, b, free):
+            if solver == "superlu-scipy":
+                u_free, info = solve_direct(A, b)
+                info.name = solver
+                return u_free, info
+            return solve_cg_gs(A, b, float(options.get("rtol", 1e-10)),
+                               int(options.get("maxiter", 20000)))
+
+        return timed_solve(self.name, problem, lambda: MfemModel(problem),
+                           lambda model: own_linear_system(problem, model.own_matrices(
+                               options.get("plane"), with_mass=False)),
+                           solve_free,
+                           lambda: {"mfem": distribution_version("mfem"), "numpy": np.__version__,
+                                    "scipy": distribution_version("scipy")})
 
     def own_matrices(self, problem: Problem, with_mass: bool) -> OwnMatrices:
         return MfemModel(problem).own_matrices(None, with_mass)

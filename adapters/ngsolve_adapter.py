@@ -16,8 +16,6 @@ dynamics' mass is the BilinearForm ρh u·v dx.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import scipy.sparse as sp
 
@@ -25,11 +23,11 @@ from contracts.problem import Problem, nodal_field
 from contracts.solution import Solution, SolverInfo
 
 from .assembled_system import (
+    LinearSystem,
     check_node_coordinates,
-    condensed,
     linear_system,
     relative_residual,
-    solution_of,
+    timed_solve,
 )
 from .base import Adapter, distribution_version, module_available
 from .lame import lame_parameters, thickness
@@ -138,49 +136,46 @@ class NgsolveAdapter(FrameworkMatrices, Adapter):
         import ngsolve
 
         ngsolve.SetNumThreads(1)  # serial, like the other adapters: timings compare side by side
-        timings = {}
-        start = time.perf_counter()
-        regions = region_names(problem)
-        mesh = netgen_mesh(problem, regions)
-        space = vector_space(problem, mesh, regions)
-        dof_of_node = dof_map(problem, mesh, space)
-        timings["mesh"] = time.perf_counter() - start
-
-        start = time.perf_counter()
-        form, f = self.assemble(problem, mesh, space, regions, dof_of_node, options.get("plane"))
         solver = self.choose_solver(options, problem.n_dofs, problem.dim)
-        iterative = solver in self.iterative_solvers
-        preconditioner = ngsolve.Preconditioner(form, "local") if iterative else None
-        form.Assemble()
-        K = sp.csr_matrix(form.mat.CSR())
-        system = linear_system(problem, K, f, dof_of_node)
-        check_free_dofs(space, system.constrained)
-        timings["assembly"] = time.perf_counter() - start
+        form = preconditioner = None  # NGSolve's own K and Jacobi, which its solvers take
 
-        start = time.perf_counter()
-        # Solve K du = f − K g for the correction du, zero on the Dirichlet dofs.
-        rhs = form.mat.CreateColVector()
-        rhs.FV().NumPy()[:] = f - K @ system.prescribed
-        correction = form.mat.CreateColVector()
-        A, b, free = condensed(system)
-        if preconditioner is None:
-            inverse = form.mat.Inverse(space.FreeDofs(), inverse="sparsecholesky")
-            correction.data = inverse * rhs
-            du = correction.FV().NumPy().copy()
-            info = SolverInfo(name=solver, residual=relative_residual(A, b, du[free]))
-        else:
-            du, info = self.cg(form, preconditioner, rhs, correction, A, b, free,
-                               float(options.get("rtol", 1e-10)),
-                               int(options.get("maxiter", 20000)))
-        timings["solve"] = time.perf_counter() - start
+        def build():
+            regions = region_names(problem)
+            mesh = netgen_mesh(problem, regions)
+            space = vector_space(problem, mesh, regions)
+            return regions, mesh, space, dof_map(problem, mesh, space)
 
-        start = time.perf_counter()
-        versions = {"ngsolve": ngsolve.__version__,
-                    **{d: distribution_version(d) for d in ("numpy", "scipy")}}
-        solution = solution_of(self.name, problem, system, du[free], free, info, versions)
-        timings["postprocess"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        def assemble(model) -> LinearSystem:
+            nonlocal form, preconditioner
+            regions, mesh, space, dof_of_node = model
+            form, f = self.assemble(problem, mesh, space, regions, dof_of_node,
+                                    options.get("plane"))
+            if solver in self.iterative_solvers:
+                preconditioner = ngsolve.Preconditioner(form, "local")
+            form.Assemble()
+            system = linear_system(problem, sp.csr_matrix(form.mat.CSR()), f, dof_of_node)
+            check_free_dofs(space, system.constrained)
+            return system
+
+        def solve_free(model, system, A, b, free):
+            # Solve K du = f − K g for the correction du, zero on the Dirichlet dofs.
+            rhs = form.mat.CreateColVector()
+            rhs.FV().NumPy()[:] = system.f - system.K @ system.prescribed
+            correction = form.mat.CreateColVector()
+            if preconditioner is None:
+                inverse = form.mat.Inverse(model[2].FreeDofs(), inverse="sparsecholesky")
+                correction.data = inverse * rhs
+                du = correction.FV().NumPy().copy()
+                info = SolverInfo(name=solver, residual=relative_residual(A, b, du[free]))
+            else:
+                du, info = self.cg(form, preconditioner, rhs, correction, A, b, free,
+                                   float(options.get("rtol", 1e-10)),
+                                   int(options.get("maxiter", 20000)))
+            return du[free], info
+
+        return timed_solve(self.name, problem, build, assemble, solve_free,
+                           lambda: {"ngsolve": ngsolve.__version__,
+                                    **{d: distribution_version(d) for d in ("numpy", "scipy")}})
 
     def assemble(self, problem: Problem, mesh, space, regions: dict[str, str],
                  dof_of_node: np.ndarray, plane: str | None):

@@ -18,6 +18,8 @@ import scipy.sparse as sp
 from contracts.dynamic_system import DynamicSystem, damping_constants
 from contracts.problem import Problem
 
+from .assembled_system import LinearSystem, linear_system
+
 
 def viscous_problem(problem: Problem, damping: tuple[float, float]) -> Problem:
     """The Problem with (E, ν) replaced by (c, ν_vis): its stiffness is the damping C."""
@@ -55,6 +57,11 @@ class OwnMatrices(NamedTuple):
     dof_of_node: np.ndarray
 
 
+def own_linear_system(problem: Problem, own: OwnMatrices) -> LinearSystem:
+    """The LinearSystem of a framework's own K and f (its M is not used)."""
+    return linear_system(problem, own.K, own.f, own.dof_of_node)
+
+
 class FrameworkMatrices:
     """``assemble_matrices`` for an adapter with ``own_matrices(problem, with_mass)``: its
     framework's K, M and f renumbered node-major, C its K of (c, ν_vis), the Dirichlet dofs
@@ -66,14 +73,12 @@ class FrameworkMatrices:
         raise NotImplementedError
 
     def assemble_matrices(self, problem: Problem, damping=None) -> DynamicSystem:
-        from .assembled_system import linear_system
-
         damping = damping_constants(damping)
         own = self.own_matrices(problem, with_mass=True)
         order = own.dof_of_node.ravel()  # node-major dof k is the framework's dof order[k]
         C = (None if damping is None else
              in_node_major(self.own_matrices(viscous_problem(problem, damping), False).K, order))
-        system = linear_system(problem, own.K, own.f, own.dof_of_node)
+        system = own_linear_system(problem, own)
         dofs, values = constrained_in_node_major(system.constrained,
                                                  system.prescribed[system.constrained], order)
         M = in_node_major(own.M, order)
@@ -83,4 +88,4 @@ class FrameworkMatrices:
 
 
 __all__ = ["FrameworkMatrices", "OwnMatrices", "constrained_in_node_major", "in_node_major",
-           "row_sum_lumping", "viscous_problem"]
+           "own_linear_system", "row_sum_lumping", "viscous_problem"]

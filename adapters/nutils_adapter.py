@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import functools
 import operator
-import time
 
 import numpy as np
 import scipy.sparse as sp
@@ -24,7 +23,12 @@ import scipy.sparse as sp
 from contracts.problem import Problem, nodal_field
 from contracts.solution import Solution, SolverInfo
 
-from .assembled_system import condensed, linear_system, relative_residual, solution_of
+from .assembled_system import (
+    LinearSystem,
+    linear_system,
+    relative_residual,
+    timed_solve,
+)
 from .base import Adapter, distribution_version, module_available
 from .lame import lame_parameters, thickness
 from .mesh_maps import locate_facets
@@ -152,46 +156,34 @@ class NutilsAdapter(FrameworkMatrices, Adapter):
         return module_available("nutils", "Nutils")
 
     def solve(self, problem: Problem, options: dict) -> Solution:
-        timings = {}
-        start = time.perf_counter()
-        model = nutils_model(problem)
         n, dim = problem.mesh.n_nodes, problem.dim
-        dof_of_node = np.arange(n * dim).reshape(n, dim)
-        timings["mesh"] = time.perf_counter() - start
-
-        start = time.perf_counter()
-        K, _, f = nutils_forms(problem, model, options.get("plane"), with_mass=False)
-        system = linear_system(problem, K["scipy"], f, dof_of_node)
-        timings["assembly"] = time.perf_counter() - start
-
-        start = time.perf_counter()
-        matrix = K["nutils"]
-        constrain = np.full(n * dim, np.nan)
-        constrain[system.constrained] = system.prescribed[system.constrained]
         solver = self.choose_solver(options, problem.n_dofs, dim)
-        A, b, free = condensed(system)
-        if solver in self.direct_solvers:
-            solution_vector = matrix.solve(f, constrain=constrain, solver="direct")
-            info = SolverInfo(name=solver)
-        else:
-            solution_vector, info = self.cg(matrix, f, constrain, float(options.get("rtol", 1e-10)),
-                                            int(options.get("maxiter", 20000)))
-        timings["solve"] = time.perf_counter() - start
-        if solution_vector is None:  # no iterate comes back from a failed Nutils solve
-            return Solution(adapter=self.name, case=problem.name, level=problem.level,
-                            status="failed",
-                            reason=f"{info.name} did not reach rtol {info.rtol} "
-                                   f"in {info.iterations} iterations",
-                            solver=info, n_dofs=problem.n_dofs, timings=timings)
-        info.residual = relative_residual(A, b, solution_vector[free])
+        matrix = None  # Nutils' own K, which its solvers take
 
-        start = time.perf_counter()
-        versions = {d: distribution_version(d) for d in self.distributions}
-        solution = solution_of(self.name, problem, system, solution_vector[free], free, info,
-                               versions)
-        timings["postprocess"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        def assemble(model) -> LinearSystem:
+            nonlocal matrix
+            K, _, f = nutils_forms(problem, model, options.get("plane"), with_mass=False)
+            matrix = K["nutils"]
+            return linear_system(problem, K["scipy"], f, np.arange(n * dim).reshape(n, dim))
+
+        def solve_free(model, system, A, b, free):
+            constrain = np.full(n * dim, np.nan)
+            constrain[system.constrained] = system.prescribed[system.constrained]
+            if solver in self.direct_solvers:
+                solution_vector = matrix.solve(system.f, constrain=constrain, solver="direct")
+                info = SolverInfo(name=solver)
+            else:
+                solution_vector, info = self.cg(matrix, system.f, constrain,
+                                                float(options.get("rtol", 1e-10)),
+                                                int(options.get("maxiter", 20000)))
+            if solution_vector is None:  # no iterate comes back from a failed Nutils solve
+                return None, info
+            info.residual = relative_residual(A, b, solution_vector[free])
+            return solution_vector[free], info
+
+        return timed_solve(self.name, problem, lambda: nutils_model(problem), assemble,
+                           solve_free,
+                           lambda: {d: distribution_version(d) for d in self.distributions})
 
     def own_matrices(self, problem: Problem, with_mass: bool) -> OwnMatrices:
         K, M, f = nutils_forms(problem, nutils_model(problem), None, with_mass)

@@ -14,7 +14,6 @@ modes as near-null space. The dynamics' mass is ``dw_dot`` times ρh.
 from __future__ import annotations
 
 import functools
-import time
 
 import numpy as np
 import scipy.sparse as sp
@@ -25,15 +24,14 @@ from contracts.solution import Solution, SolverInfo
 
 from .assembled_system import (
     check_node_coordinates,
-    condensed,
-    linear_system,
     load_vector,
-    solution_of,
+    relative_residual,
+    timed_solve,
 )
 from .base import Adapter, module_available
 from .lame import lame_parameters, thickness
-from .node_major import FrameworkMatrices, OwnMatrices
-from .skfem_adapter import AMG_SETTINGS_3D, relative_residual
+from .node_major import FrameworkMatrices, OwnMatrices, own_linear_system
+from .skfem_adapter import AMG_SETTINGS_3D
 
 #: P1 × P1 products (loads, mass) are degree 2: order 2 is exact.
 QUADRATURE_ORDER = 2
@@ -189,35 +187,20 @@ class SfepyAdapter(FrameworkMatrices, Adapter):
         return module_available("sfepy.discrete.fem", "SfePy (Debian python3-sfepy)")
 
     def solve(self, problem: Problem, options: dict) -> Solution:
-        timings = {}
-        start = time.perf_counter()
-        model = SfepyModel(problem)
-        timings["mesh"] = time.perf_counter() - start
-
-        start = time.perf_counter()
-        own = model.own_matrices(options.get("plane"), with_mass=False)
-        system = linear_system(problem, own.K, own.f, own.dof_of_node)
-        A, b, free = condensed(system)
-        timings["assembly"] = time.perf_counter() - start
-
-        start = time.perf_counter()
         solver = self.choose_solver(options, problem.n_dofs, problem.dim)
-        if solver in self.direct_solvers:
-            u_free = np.asarray(sfepy()["ScipyDirect"]({}, method="superlu")(b, mtx=A.tocsc()))
-            info = SolverInfo(name=solver, residual=relative_residual(A, b, u_free))
-        else:
-            near_null = rigid_body_modes(problem.mesh.points)[free]
-            u_free, info = solve_pyamg_cg(A, b, near_null, problem.dim,
-                                          float(options.get("rtol", 1e-10)),
-                                          int(options.get("maxiter", 2000)))
-        timings["solve"] = time.perf_counter() - start
 
-        start = time.perf_counter()
-        solution = solution_of(self.name, problem, system, u_free, free, info,
-                               self.framework_versions())
-        timings["postprocess"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        def solve_free(model, system, A, b, free):
+            if solver in self.direct_solvers:
+                u_free = np.asarray(sfepy()["ScipyDirect"]({}, method="superlu")(b, mtx=A.tocsc()))
+                return u_free, SolverInfo(name=solver, residual=relative_residual(A, b, u_free))
+            near_null = rigid_body_modes(problem.mesh.points)[free]
+            return solve_pyamg_cg(A, b, near_null, problem.dim, float(options.get("rtol", 1e-10)),
+                                  int(options.get("maxiter", 2000)))
+
+        return timed_solve(self.name, problem, lambda: SfepyModel(problem),
+                           lambda model: own_linear_system(problem, model.own_matrices(
+                               options.get("plane"), with_mass=False)),
+                           solve_free, self.framework_versions)
 
     def own_matrices(self, problem: Problem, with_mass: bool) -> OwnMatrices:
         return SfepyModel(problem).own_matrices(None, with_mass)

@@ -20,7 +20,7 @@ from contracts.problem import Problem, nodal_field
 from contracts.rigid_modes import rigid_body_modes
 from contracts.solution import Solution, SolverInfo
 
-from .assembled_system import LinearSystem, relative_residual, solution_of
+from .assembled_system import LinearSystem, relative_residual, timed_solve
 from .base import Adapter, library_versions, module_available
 from .lame import lame_parameters, thickness
 from .mesh_maps import locate_facets
@@ -169,45 +169,40 @@ class SkfemAdapter(Adapter):
     def solve(self, problem: Problem, options: dict) -> Solution:
         import skfem
 
-        timings = {}
-        start = time.perf_counter()
-        mesh = skfem_mesh(problem)
-        timings["mesh"] = time.perf_counter() - start
         if problem.nonlinear:  # Newton's method (adapters.skfem_nonlinear)
             from .skfem_nonlinear import solve_hyperelastic
 
+            start = time.perf_counter()
+            mesh = skfem_mesh(problem)
+            timings = {"mesh": time.perf_counter() - start}
             solution = solve_hyperelastic(problem, options, self.name, mesh,
                                           vector_element(problem.dim),
                                           assemble(problem, mesh=mesh))
             solution.timings = {**timings, **solution.timings}
             return solution
 
-        start = time.perf_counter()
-        system = assemble(problem, plane=options.get("plane"), mesh=mesh)
-        A, b, _, free = skfem.condense(system.K, system.f, x=system.prescribed,
-                                       D=system.constrained)
-        timings["assembly"] = time.perf_counter() - start
-
-        start = time.perf_counter()
         solver = self.choose_solver(options, problem.n_dofs, problem.dim)
-        if solver == "superlu":
-            u_free, info = solve_direct(A, b)
-        else:
+
+        def solve_free(mesh, system, A, b, free):
+            if solver == "superlu":
+                return solve_direct(A, b)
             modes = rigid_body_modes(problem.mesh.points)
             # rigid_body_modes uses interleaved dofs; map them onto skfem's dof numbering.
             near_null = np.zeros((len(system.f), modes.shape[1]))
             near_null[system.dof_of_node.ravel()] = modes
-            u_free, info = solve_cg_amg(A, b, near_null[free], float(options.get("rtol", 1e-10)),
-                                        int(options.get("maxiter", 2000)),
-                                        blocksize=node_blocks(free, problem.dim))
-        timings["solve"] = time.perf_counter() - start
+            return solve_cg_amg(A, b, near_null[free], float(options.get("rtol", 1e-10)),
+                                int(options.get("maxiter", 2000)),
+                                blocksize=node_blocks(free, problem.dim))
 
-        start = time.perf_counter()
-        solution = solution_of(self.name, problem, system, u_free, free, info,
-                               library_versions("skfem", "numpy", "scipy", "pyamg"))
-        timings["postprocess"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        def condense(system: LinearSystem):
+            A, b, _, free = skfem.condense(system.K, system.f, x=system.prescribed,
+                                           D=system.constrained)
+            return A, b, free
+
+        return timed_solve(self.name, problem, lambda: skfem_mesh(problem),
+                           lambda mesh: assemble(problem, plane=options.get("plane"), mesh=mesh),
+                           solve_free, lambda: library_versions("skfem", "numpy", "scipy", "pyamg"),
+                           condense)
 
     def assemble_matrices(self, problem: Problem, damping=None) -> DynamicSystem:
         """The adapter's K and f, its mass BilinearForm, C as K of (c, ν_vis), node-major."""
