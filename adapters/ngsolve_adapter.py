@@ -11,16 +11,20 @@ functions' order, 2, exact for P1×P1. Direct: NGSolve's
 sparse Cholesky; iterative: NGSolve's CG with its Jacobi ("local") preconditioner — its
 "h1amg" rejects VectorH1 elasticity ("CalcLU: matrix singular") and at order 1 "bddc"
 is a direct solve in disguise, so neither is offered as an iterative solver. The
-dynamics' mass is the BilinearForm ρh u·v dx.
+dynamics' mass is the BilinearForm ρh u·v dx. The hyperelastic laws: NGSolve's symbolic
+energy (adapters/ngsolve_nonlinear.py) under the shared Newton loop.
 """
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 import scipy.sparse as sp
 
 from contracts.problem import Problem, nodal_field
 from contracts.solution import Solution, SolverInfo
+from contracts.solver_choice import NEWTON_RTOL
 
 from .assembled_system import (
     LinearSystem,
@@ -126,7 +130,8 @@ class NgsolveAdapter(FrameworkMatrices, Adapter):
     distributions = ("ngsolve", "netgen-mesher", "numpy", "scipy")
     capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
+        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
+        *iterative_solvers,
     })
 
     def available(self) -> tuple[bool, str]:
@@ -136,14 +141,20 @@ class NgsolveAdapter(FrameworkMatrices, Adapter):
         import ngsolve
 
         ngsolve.SetNumThreads(1)  # serial, like the other adapters: timings compare side by side
-        solver = self.choose_solver(options, problem.n_dofs, problem.dim)
-        form = preconditioner = None  # NGSolve's own K and Jacobi, which its solvers take
 
         def build():
             regions = region_names(problem)
             mesh = netgen_mesh(problem, regions)
             space = vector_space(problem, mesh, regions)
             return regions, mesh, space, dof_map(problem, mesh, space)
+
+        if problem.nonlinear:
+            start = time.perf_counter()
+            regions, mesh, space, dof_of_node = build()
+            return self.solve_hyperelastic(problem, options, mesh, space, regions, dof_of_node,
+                                           {"mesh": time.perf_counter() - start})
+        solver = self.choose_solver(options, problem.n_dofs, problem.dim)
+        form = preconditioner = None  # NGSolve's own K and Jacobi, which its solvers take
 
         def assemble(model) -> LinearSystem:
             nonlocal form, preconditioner
@@ -176,6 +187,37 @@ class NgsolveAdapter(FrameworkMatrices, Adapter):
         return timed_solve(self.name, problem, build, assemble, solve_free,
                            lambda: {"ngsolve": ngsolve.__version__,
                                     **{d: distribution_version(d) for d in ("numpy", "scipy")}})
+
+    def solve_hyperelastic(self, problem: Problem, options: dict, mesh, space,
+                           regions: dict[str, str], dof_of_node: np.ndarray,
+                           timings: dict) -> Solution:
+        """Newton on NGSolve's symbolic energy (adapters.ngsolve_nonlinear), same load
+        steps and stopping rule as every code (adapters.hyperelastic_newton)."""
+        import ngsolve
+
+        from .hyperelastic_newton import newton_load_steps
+        from .ngsolve_nonlinear import hyperelastic_forms
+
+        start = time.perf_counter()
+        _, f = self.assemble(problem, mesh, space, regions, dof_of_node, None)
+        # no K: the loads and Dirichlet data are all the Newton loop takes from it
+        system = linear_system(problem, sp.csr_matrix((len(f), len(f))), f, dof_of_node)
+        check_free_dofs(space, system.constrained)
+        lam, mu = lame_parameters(problem.material, problem.dim)
+        # option "law" overrides the Problem's: it exists only for the negative tests
+        law = options.get("law", problem.material.law)
+        forms = hyperelastic_forms(problem, space, law, lam, mu,
+                                   thickness(problem.material, problem.dim))
+        timings["assembly"] = time.perf_counter() - start
+        start = time.perf_counter()
+        versions = {"ngsolve": ngsolve.__version__,
+                    **{d: distribution_version(d) for d in ("numpy", "scipy")}}
+        solution = newton_load_steps(problem, forms, system, law, self.name,
+                                     "newton+superlu", versions,
+                                     float(options.get("newton_rtol", NEWTON_RTOL)))
+        timings["solve"] = time.perf_counter() - start
+        solution.timings = timings
+        return solution
 
     def assemble(self, problem: Problem, mesh, space, regions: dict[str, str],
                  dof_of_node: np.ndarray, plane: str | None):
