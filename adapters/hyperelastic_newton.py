@@ -1,10 +1,10 @@
 """The load-stepped Newton loop of the adapters whose framework hands over the hyperelastic
-internal force, tangent and energy (scikit-fem, NGSolve, GetFEM, Kratos): the physics (ψ, P =
-∂ψ/∂F, the tangent) stays the framework's, only the loop is shared, so that every such
-code stops by one rule: full Newton steps, halved only while a trial state inverts an
-element (Neo-Hookean), converged when ‖r_free‖ ≤ rtol · max(‖λ f‖, ‖f_int‖, ‖r_free at
-the step's start‖), rtol = NEWTON_RTOL (option "newton_rtol"), or when the residual
-stalls at round-off below 1e-8 of that scale.
+internal force, tangent and energy (scikit-fem, NGSolve, GetFEM, Kratos, MFEM): ψ, P and
+the tangent are each adapter's (the framework's own law where it is ours), only the loop
+is shared, so that every such code stops by one rule: full Newton steps, halved only while
+a trial state inverts an element (Neo-Hookean), converged when ‖r_free‖ ≤ rtol ·
+max(‖λ f‖, ‖f_int‖, ‖r_free at the step's start‖), rtol = NEWTON_RTOL (option
+"newton_rtol"), or when the residual stalls at round-off below 1e-8 of that scale.
 """
 
 from __future__ import annotations

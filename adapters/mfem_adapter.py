@@ -7,7 +7,9 @@ order, and with ``Ordering.byVDIM`` node i, component c is vertex dof i's vdof c
 checked. mfem ≥ 4.8 needs numpy ≥ 2, hence the pin; the serial wheel has no direct solver
 and no AMG (hypre is in the parallel build only): the direct solve hands MFEM's K to
 scipy's SuperLU, the iterative one is MFEM's CG with a symmetric Gauss-Seidel smoother.
-The dynamics' mass is MFEM's VectorMassIntegrator with ρh.
+The dynamics' mass is MFEM's VectorMassIntegrator with ρh. The hyperelastic laws: MFEM's
+NonlinearForm with a Python integrator (adapters/mfem_nonlinear.py; MFEM's own models are
+other laws) under the shared Newton loop.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import scipy.sparse as sp
 
 from contracts.problem import Problem
 from contracts.solution import Solution, SolverInfo
+from contracts.solver_choice import NEWTON_RTOL
 
 from .assembled_system import (
     check_node_coordinates,
@@ -131,6 +134,21 @@ class MfemModel:
                                              mfem.Ordering.byVDIM)
         self.dof_of_node = vertex_dofs(self.mesh, self.space, problem)
 
+    def load_vector(self) -> np.ndarray:
+        """f: the P1 load fields times MFEM's VectorMassIntegrator matrices, point loads."""
+        import mfem.ser as mfem
+
+        space = self.space
+        h = mfem.ConstantCoefficient(thickness(self.problem.material, self.problem.dim))
+
+        def facet_mass(group: str) -> sp.csr_matrix:
+            marker = mfem.intArray([int(g == group) for g in self.groups])
+            return assembled_matrix(space, mfem.VectorMassIntegrator(h), marker)
+
+        return load_vector(self.problem, self.dof_of_node, space.GetVSize(),
+                           lambda: assembled_matrix(space, mfem.VectorMassIntegrator(h)),
+                           facet_mass)
+
     def own_matrices(self, plane: str | None, with_mass: bool) -> OwnMatrices:
         """K (ElasticityIntegrator), M = ∫ρh u·v and f (VectorMassIntegrator times the P1
         load fields), in MFEM's vdofs."""
@@ -139,16 +157,10 @@ class MfemModel:
         problem, space = self.problem, self.space
         lam, mu = lame_parameters(problem.material, problem.dim, plane)
         h = thickness(problem.material, problem.dim)
-        lam_h, mu_h, h_coefficient = (mfem.ConstantCoefficient(v) for v in (h * lam, h * mu, h))
+        lam_h, mu_h = (mfem.ConstantCoefficient(v) for v in (h * lam, h * mu))
         K = assembled_matrix(space, mfem.ElasticityIntegrator(lam_h, mu_h))
 
-        def facet_mass(group: str) -> sp.csr_matrix:
-            marker = mfem.intArray([int(g == group) for g in self.groups])
-            return assembled_matrix(space, mfem.VectorMassIntegrator(h_coefficient), marker)
-
-        f = load_vector(problem, self.dof_of_node, space.GetVSize(),
-                        lambda: assembled_matrix(space, mfem.VectorMassIntegrator(h_coefficient)),
-                        facet_mass)
+        f = self.load_vector()
         M = None
         if with_mass:
             density = mfem.ConstantCoefficient(problem.material.rho * h)
@@ -165,13 +177,16 @@ class MfemAdapter(FrameworkMatrices, Adapter):
     distributions = ("mfem", "numpy", "scipy")
     capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
+        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
+        *iterative_solvers,
     })
 
     def available(self) -> tuple[bool, str]:
         return module_available("mfem.ser", "PyMFEM")
 
     def solve(self, problem: Problem, options: dict) -> Solution:
+        if problem.nonlinear:
+            return self.solve_hyperelastic(problem, options)
         solver = self.choose_solver(options, problem.n_dofs, problem.dim)
 
         def solve_free(model, system, A, b, free):
@@ -188,6 +203,39 @@ class MfemAdapter(FrameworkMatrices, Adapter):
                            solve_free,
                            lambda: {"mfem": distribution_version("mfem"), "numpy": np.__version__,
                                     "scipy": distribution_version("scipy")})
+
+    def solve_hyperelastic(self, problem: Problem, options: dict) -> Solution:
+        """Newton on MFEM's NonlinearForm with a Python hyperelastic integrator
+        (adapters.mfem_nonlinear), same load steps and stopping rule as every code
+        (adapters.hyperelastic_newton)."""
+        import time
+
+        from .assembled_system import linear_system
+        from .hyperelastic_newton import newton_load_steps
+        from .mfem_nonlinear import hyperelastic_forms
+
+        timings, start = {}, time.perf_counter()
+        model = MfemModel(problem)
+        timings["mesh"] = time.perf_counter() - start
+        start = time.perf_counter()
+        f = model.load_vector()
+        # no K: the loads and Dirichlet data are all the Newton loop takes from it
+        system = linear_system(problem, sp.csr_matrix((len(f), len(f))), f, model.dof_of_node)
+        lam, mu = lame_parameters(problem.material, problem.dim)
+        # option "law" overrides the Problem's: it exists only for the negative tests
+        law = options.get("law", problem.material.law)
+        forms = hyperelastic_forms(problem, model.space, law, lam, mu,
+                                   thickness(problem.material, problem.dim), as_scipy)
+        timings["assembly"] = time.perf_counter() - start
+        start = time.perf_counter()
+        solution = newton_load_steps(
+            problem, forms, system, law, self.name, "newton+superlu",
+            {"mfem": distribution_version("mfem"), "numpy": np.__version__,
+             "scipy": distribution_version("scipy")},
+            float(options.get("newton_rtol", NEWTON_RTOL)))
+        timings["solve"] = time.perf_counter() - start
+        solution.timings = timings
+        return solution
 
     def own_matrices(self, problem: Problem, with_mass: bool) -> OwnMatrices:
         return MfemModel(problem).own_matrices(None, with_mass)
