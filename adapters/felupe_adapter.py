@@ -114,6 +114,17 @@ def traction_vector(problem: Problem, h: float) -> np.ndarray:
     return f.ravel()
 
 
+def load_vector(problem: Problem, mesh, dof_of_node: np.ndarray) -> np.ndarray:
+    """Tractions, body forces and point loads in FElupe's dofs, exactly (see above)."""
+    h = thickness(problem.material, problem.dim)
+    f = traction_vector(problem, h)
+    if problem.body_forces:
+        f += body_force_vector(problem, mesh, h)
+    for point in problem.point_loads:
+        f[dof_of_node[point.node]] += np.asarray(point.force, dtype=float)
+    return f
+
+
 def felupe_matrices(problem: Problem, mesh, field, dof_of_node: np.ndarray, plane: str | None,
                     with_mass: bool):
     """(K, M = ∫ρh u·v or None, f): FElupe's linear-elastic SolidBody's K and its mass matrix
@@ -124,11 +135,7 @@ def felupe_matrices(problem: Problem, mesh, field, dof_of_node: np.ndarray, plan
     h = thickness(problem.material, problem.dim)
     body = felupe.SolidBody(material_law(problem, plane), field)
     K = (h * body.assemble.matrix()).tocsr()
-    f = traction_vector(problem, h)
-    if problem.body_forces:
-        f += body_force_vector(problem, mesh, h)
-    for point in problem.point_loads:
-        f[dof_of_node[point.node]] += np.asarray(point.force, dtype=float)
+    f = load_vector(problem, mesh, dof_of_node)
     M = None
     if with_mass:
         exact = region(mesh, problem.dim, LOAD_QUADRATURE_ORDER[problem.dim])
@@ -145,15 +152,25 @@ class FelupeAdapter(FrameworkMatrices, Adapter):
     name = "felupe"
     direct_solvers = ("superlu(felupe-K)",)
     iterative_solvers = ("cg+pyamg-sa(felupe-K)",)
-    distributions = ("felupe", "numpy", "scipy", "pyamg")
+    distributions = ("felupe", "tensortrax", "numpy", "scipy", "pyamg")
     capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
+        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
+        *iterative_solvers,
     })
 
     def available(self) -> tuple[bool, str]:
         ok, reason = module_available("felupe", "FElupe")
         return (ok, reason) if not ok else module_available("pyamg", "pyamg")
+
+    def can_solve(self, problem: Problem) -> tuple[bool, str]:
+        capable, why = super().can_solve(problem)
+        if capable and problem.material.law == "stvk":  # FElupe's StVK is autodiff only
+            from .felupe_nonlinear import stvk_unavailable
+
+            missing = stvk_unavailable()
+            return (False, missing) if missing else (True, "")
+        return capable, why
 
     def solve(self, problem: Problem, options: dict) -> Solution:
         import felupe
@@ -161,6 +178,16 @@ class FelupeAdapter(FrameworkMatrices, Adapter):
         timings = {}
         start = time.perf_counter()
         mesh = felupe_mesh(problem)
+        if problem.nonlinear:  # FElupe's Newton (adapters.felupe_nonlinear)
+            from .felupe_nonlinear import solve_hyperelastic
+
+            timings["mesh"] = time.perf_counter() - start
+            solution = solve_hyperelastic(
+                problem, options, self.name, mesh, region,
+                checked_dofs=lambda field: dof_map(problem, mesh, field),
+                loads=lambda dof_of_node: load_vector(problem, mesh, dof_of_node))
+            solution.timings = {**timings, **solution.timings}
+            return solution
         field = felupe.FieldContainer([felupe.Field(region(mesh, problem.dim), dim=problem.dim)])
         dof_of_node = dof_map(problem, mesh, field)
         timings["mesh"] = time.perf_counter() - start

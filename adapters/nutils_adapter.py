@@ -91,6 +91,26 @@ def nutils_forms(problem: Problem, model: dict, plane: str | None, with_mass: bo
     """(K as {"nutils", "scipy"}, M = ∂²/∂u² ∫½ρh u·u or None, f = ∂/∂u of the load integrals)."""
     from nutils import function
 
+    topology, geometry, basis = (model[k] for k in ("topology", "geometry", "basis"))
+    n, dim = problem.mesh.n_nodes, problem.dim
+    argument = function.Argument("u", (n * dim,))
+    u = basis @ np.reshape(argument, (n, dim))
+    h = thickness(problem.material, dim)
+    K = stiffness(problem, u, geometry, topology, h, plane)
+    f = load_vector(problem, model)
+    M = None
+    if with_mass:
+        kinetic = topology.integral(0.5 * problem.material.rho * h * (u @ u)
+                                    * function.J(geometry), degree=LOAD_DEGREE)
+        mass = function.derivative(function.derivative(kinetic, "u"), "u").eval(legacy=True)
+        M = sp.csr_matrix(mass.export("csr"))
+    return K, M, f
+
+
+def load_vector(problem: Problem, model: dict) -> np.ndarray:
+    """f = ∂/∂u of the load integrals of the P1 fields (degree 2: exact) plus point loads."""
+    from nutils import function
+
     topology, geometry, basis, groups = (model[k] for k in ("topology", "geometry", "basis",
                                                             "groups"))
     n, dim = problem.mesh.n_nodes, problem.dim
@@ -101,7 +121,6 @@ def nutils_forms(problem: Problem, model: dict, plane: str | None, with_mass: bo
     def nodal(values):  # a P1 field
         return basis @ nodal_field(values, n, dim)
 
-    K = stiffness(problem, u, geometry, topology, h, plane)
     loads = [topology.integral(h * (nodal(b.values) @ u) * function.J(geometry),
                                degree=LOAD_DEGREE)
              for b in problem.body_forces]
@@ -113,13 +132,7 @@ def nutils_forms(problem: Problem, model: dict, plane: str | None, with_mass: bo
         f += function.derivative(functools.reduce(operator.add, loads), "u").eval()
     for point in problem.point_loads:
         f[point.node * dim:(point.node + 1) * dim] += np.asarray(point.force, dtype=float)
-    M = None
-    if with_mass:
-        kinetic = topology.integral(0.5 * problem.material.rho * h * (u @ u)
-                                    * function.J(geometry), degree=LOAD_DEGREE)
-        mass = function.derivative(function.derivative(kinetic, "u"), "u").eval(legacy=True)
-        M = sp.csr_matrix(mass.export("csr"))
-    return K, M, f
+    return f
 
 
 def stiffness(problem: Problem, u, geometry, topology, h: float, plane: str | None) -> dict:
@@ -145,7 +158,8 @@ class NutilsAdapter(FrameworkMatrices, Adapter):
     distributions = ("nutils", "numpy", "scipy")
     capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
+        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
+        *iterative_solvers,
     })
 
     def available(self) -> tuple[bool, str]:
@@ -158,6 +172,13 @@ class NutilsAdapter(FrameworkMatrices, Adapter):
         n, dim = problem.mesh.n_nodes, problem.dim
         dof_of_node = np.arange(n * dim).reshape(n, dim)
         timings["mesh"] = time.perf_counter() - start
+        if problem.nonlinear:  # Newton on ψ (adapters.nutils_nonlinear)
+            from .nutils_nonlinear import solve_hyperelastic
+
+            solution = solve_hyperelastic(problem, options, self.name, model,
+                                          load_vector(problem, model))
+            solution.timings = {**timings, **solution.timings}
+            return solution
 
         start = time.perf_counter()
         K, _, f = nutils_forms(problem, model, options.get("plane"), with_mass=False)

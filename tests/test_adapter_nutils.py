@@ -61,3 +61,24 @@ def test_a_moved_vertex_is_an_error_naming_the_node():
     with pytest.raises(ValueError, match=r"node order mismatch: Problem node 3 is at"):
         basis = topology.basis("std", degree=1)
         nutils_adapter.check_basis_order(problem, topology, geometry, basis)
+
+
+@pytest.mark.parametrize("law", ["stvk", "neo_hookean"])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_nutils_energy_density_is_the_oracles(law, dim):
+    """The ψ the Nutils functional integrates, evaluated by Nutils at random deformation
+    gradients, is the oracle's (plane strain in 2D): the same formula in double precision,
+    so 1e-12 relative (energies of order one)."""
+    from nutils import function
+
+    from adapters.nutils_nonlinear import strain_energy_density
+    from reference.nonlinear import energies
+
+    lam, mu = 1.7, 0.6
+    H = 0.3 * np.random.default_rng(5).uniform(-1.0, 1.0, (7, dim, dim))
+    oracle = {"stvk": energies.stvk_energy, "neo_hookean": energies.neo_hookean_energy}[law]
+    obtained = [float(strain_energy_density(law, function.asarray(np.eye(dim) + h), lam, mu,
+                                            dim).eval()) for h in H]
+    expected = oracle(H, lam, mu)
+    assert np.abs(obtained - expected).max() <= 1e-12 * np.abs(expected).max()
+

@@ -1,4 +1,5 @@
-"""scikit-fem and FEniCSx against the oracle on the hyperelastic cases, step by step.
+"""scikit-fem, FEniCSx, FElupe and Nutils against the oracle on the hyperelastic cases, step
+by step.
 
 Same mesh, same law, same dead loads integrated exactly, same load factors: after each
 step the equilibria agree within femcheck.nonlinear_steps.newton_tolerance (Newton's
@@ -20,7 +21,7 @@ from contracts.problem import Dirichlet
 from contracts.solution import LoadStep, Solution
 from femcheck.nonlinear_steps import diagnose_nonlinear, newton_tolerance, step_comparison
 
-FRAMEWORKS = ["skfem", pytest.param("fenicsx", marks=pytest.mark.fenicsx)]
+FRAMEWORKS = ["skfem", pytest.param("fenicsx", marks=pytest.mark.fenicsx), "felupe", "nutils"]
 KEYS = {
     "bending2d-stvk": ("bending2d", {}),
     "bending2d-neo_hookean": ("bending2d", {"law": "neo_hookean", "steps": 2}),
@@ -74,11 +75,12 @@ def test_the_cases_are_large_deformations():
         assert np.abs(linear.displacement - oracle.displacement).max() > 0.1 * tip
 
 
-def test_another_energy_is_caught_and_named():
-    """Negative test: scikit-fem solving Neo-Hookean where the Problem says StVK differs
+@pytest.mark.parametrize("adapter_name", ["skfem", "felupe", "nutils"])  # option "law"
+def test_another_energy_is_caught_and_named(adapter_name):
+    """Negative test: a framework solving Neo-Hookean where the Problem says StVK differs
     from the oracle by far more than the tolerance, and the diagnosis names the law."""
     problem, oracle = problem_and_oracle("bending2d-stvk")
-    confused = solved("skfem", problem, {"law": "neo_hookean"})
+    confused = solved(adapter_name, problem, {"law": "neo_hookean"})
     tolerance, _ = newton_tolerance(problem, oracle)
     # at these small strains and large rotations the laws differ by ~2e-3, still 300× the
     # tolerance (which this slender beam's κ ≈ 7e6 makes 7e-6)
