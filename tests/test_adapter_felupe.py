@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from framework_contract import FrameworkContract
+from hyperelastic_contract import HyperelasticContract
 from test_adapters_crosscheck import problem_named, skip_unless_available
 
 skip_unless_available("felupe")
@@ -17,6 +18,9 @@ class TestFelupe(FrameworkContract):
     adapter, module = "felupe", "felupe"
     mesh_builder = "adapters.felupe_adapter:felupe_mesh"
 
+
+class TestFelupeHyperelastic(HyperelasticContract):
+    adapter = "felupe"
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -50,7 +54,6 @@ def test_traction_loads_sum_to_the_total_force():
     # ∫ y (0.3 + 0.1 y)
     assert np.isclose((loads[:, 0] * y).sum(), 0.15 + 0.1 / 3, rtol=1e-14, atol=0)
     assert np.all(loads[np.abs(problem.mesh.points[:, 0] - 2.0) > 0] == 0)
-
 
 
 # ------------------------------------------------------------------ hyperelastic laws

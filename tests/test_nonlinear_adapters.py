@@ -1,5 +1,4 @@
-"""scikit-fem, FEniCSx, FElupe and Nutils against the oracle on the hyperelastic cases, step
-by step.
+"""scikit-fem and FEniCSx against the oracle on the hyperelastic cases, step by step.
 
 Same mesh, same law, same dead loads integrated exactly, same load factors: after each
 step the equilibria agree within femcheck.nonlinear_steps.newton_tolerance (Newton's
@@ -9,57 +8,30 @@ solve another energy, or linearly, and must be caught and named.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import replace
 
 import numpy as np
 import pytest
+from hyperelastic_contract import (
+    KEYS,
+    assert_every_step_agrees,
+    assert_inverting_step_fails,
+    problem_and_oracle,
+    solved,
+)
 
-import cases
 from adapters import get_adapter
-from contracts.problem import Dirichlet
-from contracts.solution import LoadStep, Solution
+from contracts.solution import LoadStep
 from femcheck.nonlinear_steps import diagnose_nonlinear, newton_tolerance, step_comparison
 
-FRAMEWORKS = ["skfem", pytest.param("fenicsx", marks=pytest.mark.fenicsx), "felupe", "nutils"]
-KEYS = {
-    "bending2d-stvk": ("bending2d", {}),
-    "bending2d-neo_hookean": ("bending2d", {"law": "neo_hookean", "steps": 2}),
-    "compression2d": ("compression2d", {}),
-    "bending3d-neo_hookean": ("bending3d", {}),
-    "bending3d-stvk": ("bending3d", {"law": "stvk"}),
-}
-
-
-@functools.lru_cache(maxsize=None)
-def problem_and_oracle(key: str):
-    name, params = KEYS[key]
-    problem = cases.build(name, 0, **params)
-    return problem, get_adapter("reference").solve(problem, {})
-
-
-def solved(adapter_name: str, problem, options=None) -> Solution:
-    adapter = get_adapter(adapter_name)
-    ok, reason = adapter.available()
-    if not ok:
-        pytest.skip(reason)
-    solution = adapter.solve(problem, options or {})
-    assert solution.status == "ok", solution.reason
-    return solution
+FRAMEWORKS = ["skfem", pytest.param("fenicsx", marks=pytest.mark.fenicsx)]
 
 
 @pytest.mark.parametrize("adapter_name", FRAMEWORKS)
 @pytest.mark.parametrize("key", sorted(KEYS))
 def test_every_load_step_agrees_with_the_oracle(adapter_name, key):
     problem, oracle = problem_and_oracle(key)
-    solution = solved(adapter_name, problem)
-    differences = step_comparison(problem, solution, oracle)
-    assert differences.reaction_relative is not None
-    for quantity, obtained in differences.checked().items():
-        assert obtained <= differences.tolerance, (quantity, differences)
-    assert [s.load_factor for s in solution.steps] == list(problem.load_steps)
-    assert all(step.iterations >= 1 for step in solution.steps)
-    assert np.array_equal(solution.displacement, solution.step_displacements[-1])
+    assert_every_step_agrees(problem, solved(adapter_name, problem), oracle)
 
 
 def test_the_cases_are_large_deformations():
@@ -75,12 +47,11 @@ def test_the_cases_are_large_deformations():
         assert np.abs(linear.displacement - oracle.displacement).max() > 0.1 * tip
 
 
-@pytest.mark.parametrize("adapter_name", ["skfem", "felupe", "nutils"])  # option "law"
-def test_another_energy_is_caught_and_named(adapter_name):
-    """Negative test: a framework solving Neo-Hookean where the Problem says StVK differs
+def test_another_energy_is_caught_and_named():
+    """Negative test: scikit-fem solving Neo-Hookean where the Problem says StVK differs
     from the oracle by far more than the tolerance, and the diagnosis names the law."""
     problem, oracle = problem_and_oracle("bending2d-stvk")
-    confused = solved(adapter_name, problem, {"law": "neo_hookean"})
+    confused = solved("skfem", problem, {"law": "neo_hookean"})
     tolerance, _ = newton_tolerance(problem, oracle)
     # at these small strains and large rotations the laws differ by ~2e-3, still 300× the
     # tolerance (which this slender beam's κ ≈ 7e6 makes 7e-6)
@@ -117,15 +88,4 @@ def test_missing_steps_are_not_comparable():
 def test_an_inverting_step_is_a_failed_solution_not_a_nan(adapter_name):
     """Neo-Hookean block whose top is moved below its bottom in one step: a failed Solution
     with a reason naming the load factor, never NaNs reported as a result."""
-    block = cases.build("compression2d", 0, steps=1)
-    through = np.zeros((block.mesh.n_nodes, 2))
-    through[:, 1] = -1.2
-    problem = replace(block, tractions=(),
-                      dirichlet=(*block.dirichlet, Dirichlet("top", (1,), through)))
-    adapter = get_adapter(adapter_name)
-    ok, reason = adapter.available()
-    if not ok:
-        pytest.skip(reason)
-    solution = adapter.solve(problem, {})
-    assert solution.status == "failed"
-    assert "load factor 1" in solution.reason
+    assert_inverting_step_fails(adapter_name)
