@@ -6,6 +6,7 @@ whitelist is accepted: numbers, the coordinates ``x``, ``y``, ``z``, named const
 file's ``constants`` table, E and nu), ``+ - * / **``, unary minus and the functions in
 ``FUNCTIONS``. Anything else (attributes, subscripts, comparisons, other names or calls) is
 an ``ExpressionError`` naming the offending token; nothing is ever passed to ``eval``.
+Time ``t`` is refused with its own reason: every case file is a static problem (``TIME``).
 
 ``Expression.values(points)`` evaluates on (n, dim) coordinates; ``Expression.gradient``
 evaluates the exact derivative by forward-mode differentiation (a value and its gradient
@@ -21,6 +22,12 @@ from typing import Callable, Mapping
 import numpy as np
 
 COORDINATES = ("x", "y", "z")
+
+#: time: not a name of a case file's expressions. A case file is solved as a static problem
+#: (femcheck run); the dynamics (femcheck dynamics) take only its built-in scenes, whose
+#: load in time is a fixed field times a load schedule of t (reference.dynamics), never
+#: a field of x and t.
+TIME = "t"
 
 
 class ExpressionError(ValueError):
@@ -197,6 +204,10 @@ def _check_node(node: ast.AST, text: str, constants: Mapping[str, float]) -> Non
         if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
             raise ExpressionError(text, token, f"{token} is not a number")
     elif isinstance(node, ast.Name):
+        if node.id == TIME and TIME not in constants:
+            raise ExpressionError(text, node.id, "'t' (time) is for dynamics only, and a case "
+                                  "file is a static problem: its loads and prescribed values "
+                                  "are fields of x, y, z (docs/case-files.md, 'Time')")
         if node.id not in COORDINATES and node.id not in constants and node.id not in CONSTANTS:
             known = sorted({*COORDINATES, *constants, *CONSTANTS})
             raise ExpressionError(text, node.id, f"unknown name {node.id!r} (known: "

@@ -64,7 +64,13 @@ from contracts.problem import (
     Problem,
     Traction,
 )
-from contracts.reference_values import AT_EXTRAPOLATED, AT_FINEST, ReferenceValue
+from contracts.reference_values import (
+    AT_EXTRAPOLATED,
+    AT_FINEST,
+    DEFAULT_ORDER_BAND,
+    ExpectedOrder,
+    ReferenceValue,
+)
 
 DOMAIN = {3: "tetra", 2: "triangle"}
 FACET = {3: "triangle", 2: "line"}
@@ -160,6 +166,17 @@ TOP_KEYS = {
     "exact": Key("a table with the exact displacement ([exact])", lambda v: isinstance(v, dict)),
     "strain_energy": Key("a table with a published strain energy ([strain_energy])",
                          lambda v: isinstance(v, dict)),
+    "orders": Key("a table of error = expected convergence order ([orders])",
+                  lambda v: isinstance(v, dict)),
+}
+# the errors whose convergence order a case file may declare (besides probe:<name>:error)
+ORDER_ERRORS = ("l2_error", "h1_error", "energy_error")
+ORDER_KEYS = {
+    "order": Key("the expected order (a number > 0)", lambda v: _finite(v) and v > 0,
+                 required=True),
+    "band": Key(f"the rate band, |observed − order| ≤ band (a number > 0; default "
+                f"{DEFAULT_ORDER_BAND})", lambda v: _finite(v) and v > 0),
+    "reason": Key("why that order (a string)", _name),
 }
 EXACT_KEYS = {
     "displacement": Key("a list of expressions, one per component",
@@ -264,7 +281,47 @@ def read_description(path: Path) -> dict:
                     "a [strain_energy] table")
     _check_family(description, path)
     _check_constants(description, path)
+    _check_orders(description, path)
     return description
+
+
+def _check_orders(description: dict, path: Path) -> None:
+    """[orders]: errors to the [exact] solution, over two levels at least, each an order
+    or an {order, band, reason} table."""
+    if "orders" not in description:
+        return
+    probes = description.get("probes", {})
+    for quantity, value in description["orders"].items():
+        where = f"orders.{quantity}"
+        probe = quantity.removeprefix("probe:").removesuffix(":error")
+        if quantity not in ORDER_ERRORS and not (
+                quantity == f"probe:{probe}:error" and probe in probes):
+            raise CaseFileError(path, where, f"not an error with an order; expected one of "
+                                f"{', '.join(ORDER_ERRORS)} or \"probe:<name>:error\" of a "
+                                f"probe of this file ({', '.join(probes) or 'none'})")
+        if isinstance(value, dict):
+            check_table(value, ORDER_KEYS, path, where, "an order table")
+        elif not ORDER_KEYS["order"].test(value):
+            raise CaseFileError(path, where, f"expected an order (a number > 0) or a table "
+                                f"{{ order, band, reason }}; got {_found(value)}")
+    if "exact" not in description:
+        raise CaseFileError(path, "orders", "needs an [exact] solution: the orders are those "
+                            "of the errors to it")
+    levels = family_levels(description)
+    if len(levels) < 2:
+        raise CaseFileError(path, "orders", f"needs two levels at least to fit an order; this "
+                            f"case file has {list(levels)}")
+
+
+def _expected_orders(description: dict) -> tuple[ExpectedOrder, ...]:
+    """The [orders] of a case file (checked by ``_check_orders``)."""
+    found = []
+    for quantity, value in description.get("orders", {}).items():
+        table = value if isinstance(value, dict) else {"order": value}
+        found.append(ExpectedOrder(quantity, float(table["order"]),
+                                   float(table.get("band", DEFAULT_ORDER_BAND)),
+                                   table.get("reason", "declared in the case file")))
+    return tuple(found)
 
 
 def _check_family(description: dict, path: Path) -> None:
@@ -651,6 +708,7 @@ def mesh_file(level: int, *, path: str) -> Problem:
         probes={name: _probe(name, item, mesh, renumber, path)
                 for name, item in description.get("probes", {}).items()},
         published=_published(description, path),
+        expected_orders=_expected_orders(description),
         description=f"{name}: {mesh.n_cells} {DOMAIN[dim]} cells, groups "
                     f"{sorted(mesh.boundaries)}",
     )

@@ -29,7 +29,7 @@ from typing import Callable, Literal, Sequence
 import numpy as np
 
 from contracts.geometry import max_edge_length
-from contracts.reference_values import ReferenceValue
+from contracts.reference_values import ExpectedOrder, ReferenceValue
 
 PlaneMode = Literal["strain", "stress"]
 MaterialLaw = Literal["linear", "stvk", "neo_hookean"]
@@ -240,6 +240,9 @@ class Problem:
     load_steps: tuple[float, ...] = field(default=(), metadata=HASHED_UNLESS_DEFAULT)
     # published values the harness checks (contracts.reference_values), never a solver's input
     published: tuple[ReferenceValue, ...] = ()
+    # convergence orders the harness checks over the levels (a case file's [orders])
+    expected_orders: tuple[ExpectedOrder, ...] = field(default=(),
+                                                       metadata=HASHED_UNLESS_DEFAULT)
 
     @property
     def dim(self) -> int:

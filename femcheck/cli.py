@@ -9,6 +9,7 @@ import argparse
 import importlib
 import importlib.util
 import math
+import os
 import signal
 import sys
 import time
@@ -35,6 +36,7 @@ Start with:
   femcheck run                          the default suite: every case, every adapter
   femcheck run --cases cantilever --adapters reference,skfem --levels 2,3,4
   femcheck run --case-file my_case.toml  a problem loaded from a mesh file
+  femcheck run --problem plates:plate   a problem built in Python (docs/api.md)
 
 The report goes to reports/<timestamp>/ (index.html, index.md, CSV/JSON, VTU, JUnit).
 Exit status: 0 every check passed, 1 a check failed, 2 usage error.
@@ -85,6 +87,56 @@ def check_problems_build(case_names: list[str], levels: list[int] | None, params
             named = getattr(error, "path", None) is not None
             where = "" if named else f"--case-file {path}: "
             raise UsageError(where + _input_error(error)) from None
+    return built
+
+
+def check_factories_build(factories: list[str], levels: list[int] | None,
+                          params: dict) -> dict:
+    """Each ``--problem module:function``: the module imports (from the current directory,
+    then PYTHONPATH, as the isolated children do), has that function, and it builds a valid
+    Problem at the first level; else a usage error naming the module or function. Returns
+    the built Problems by ``runner.spec_key``, as ``check_problems_build`` does."""
+    import importlib
+
+    from contracts.problem import build_problem
+    from femcheck.runner import factory_label, factory_problem_spec, spec_key
+
+    if os.getcwd() not in sys.path and "" not in sys.path:  # the children's PYTHONPATH has it
+        sys.path.append(os.getcwd())
+    labels: dict[str, str] = {}
+    for factory in factories:  # the case label is the function's name: it must be unique
+        other = labels.setdefault(factory_label(factory), factory)
+        if other != factory or factories.count(factory) > 1:
+            raise UsageError(f"--problem: {other} and {factory} would both be case "
+                             f"{factory_label(factory)!r}; give each function once, under "
+                             "its own name")
+    built = {}
+    for factory in factories:
+        module_name, _, function_name = factory.partition(":")
+        if not module_name or not function_name:
+            raise UsageError(f"--problem {factory}: expected module:function (a function "
+                             "f(level, **params) returning a Problem)")
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as error:
+            if error.name != module_name.partition(".")[0] and error.name != module_name:
+                raise UsageError(f"--problem {factory}: importing module {module_name!r} "
+                                 f"failed: {_input_error(error)}") from None
+            raise UsageError(f"--problem {factory}: no module {module_name!r} (looked up in "
+                             "the current directory, then on PYTHONPATH)") from None
+        except Exception as error:  # the user's module raising anything at import
+            raise UsageError(f"--problem {factory}: importing module {module_name!r} failed: "
+                             f"{_input_error(error)}") from None
+        if not callable(getattr(module, function_name, None)):
+            raise UsageError(f"--problem {factory}: module {module_name!r} has no function "
+                             f"{function_name!r}")
+        level = min(levels) if levels else 0
+        spec = factory_problem_spec(factory, level, params)
+        try:
+            built[spec_key(spec)] = build_problem(spec)
+        except Exception as error:
+            raise UsageError(f"--problem {factory} (level {level}): {_input_error(error)}"
+                             ) from None
     return built
 
 
@@ -143,6 +195,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--case-file", action="append", default=[], metavar="FILE",
                      help="a case loaded from a mesh file description, TOML or JSON "
                      "(repeatable; see docs/case-files.md)")
+    run.add_argument("--problem", action="append", default=[], metavar="MODULE:FUNCTION",
+                     help="a Problem built in Python: f(level, **params) returning a "
+                     "femcheck.api Problem, imported from the current directory or PYTHONPATH "
+                     "(repeatable; see docs/api.md)")
     run.add_argument("--adapters", help="comma-separated adapter names, or 'module:Class' of your "
                      "own, imported from the femcheck repository, the current directory or "
                      "PYTHONPATH, in that order (default: every adapter)")
@@ -226,8 +282,8 @@ def command_run(args: argparse.Namespace) -> int:
     except UsageError as error:
         raise UsageError(f"{error}; valid: {', '.join(cases.CASES)}") from None
     if case_names is None:
-        case_names = [] if args.case_file else [name for name, info in cases.CASES.items()
-                                                if info.levels]
+        case_names = ([] if args.case_file or args.problem
+                      else [name for name, info in cases.CASES.items() if info.levels])
     unknown = [c for c in case_names if c not in cases.CASES]
     if unknown:
         raise UsageError(f"unknown case(s) {', '.join(unknown)}; valid: {', '.join(cases.CASES)}")
@@ -263,11 +319,13 @@ def command_run(args: argparse.Namespace) -> int:
     jobs = check_jobs(args.jobs, args.scheduler)
     params = parse_params(args.param)
     built = check_problems_build(case_names, levels, params, args.case_file)
+    built |= check_factories_build(args.problem, levels, params)
     check_user_adapters_import(adapter_names, args.timeout)
     report_dir = args.report_dir or Path("reports") / time.strftime("%Y%m%d-%H%M%S")
     selection = Selection(cases=case_names, adapters=adapter_names, levels=levels,
                           n_ranks=args.ranks, timeout=args.timeout, options=options, params=params,
-                          case_files=args.case_file, jobs=jobs, workers=args.workers,
+                          case_files=args.case_file, factories=args.problem, jobs=jobs,
+                          workers=args.workers,
                           scheduler=args.scheduler)
     result, index = run_suite(selection, report_dir=report_dir, cache_dir=args.cache_dir,
                               baseline_dir=args.baseline_dir, use_cache=not args.no_cache,

@@ -15,6 +15,15 @@ from contracts.checks import Check, evaluate
 from contracts.reference_values import AT_EXTRAPOLATED, AT_FINEST, ReferenceValue
 from femcheck.check_records import CheckRecord
 
+#: a published check's name: <case>/<adapter>/published:<quantity>@L<level> or @extrapolated
+NAME_MARK = "/published:"
+
+
+def published_quantity(name: str) -> str:
+    """The quantity of a published check, from its name (a check that failed before any
+    comparison carries "published" as its quantity)."""
+    return name.split(NAME_MARK, 1)[1].rsplit("@", 1)[0]
+
 
 def published_checks(runs, rows: list[dict], convergence: list[dict]) -> list[CheckRecord]:
     """One record per (case, adapter, reference value) of the run; ``rows`` are the result
@@ -38,7 +47,7 @@ def _record(reference: ReferenceValue, case: str, adapter: str, group: pd.DataFr
             convergence: list[dict]) -> CheckRecord:
     check = Check(reference.quantity, reference.expected, reference.atol, reference.rtol,
                   "published", f"{reference.source} (tolerance as stated in the case)")
-    name = f"{case}/{adapter}/published:{reference.quantity}"
+    name = f"{case}/{adapter}{NAME_MARK}{reference.quantity}"
     if reference.at == AT_EXTRAPOLATED:
         study = next((c for c in convergence if c["case"] == case and c["adapter"] == adapter
                       and c["quantity"] == reference.quantity and c["study"] == "GCI"), None)
@@ -61,4 +70,4 @@ def _record(reference: ReferenceValue, case: str, adapter: str, group: pd.DataFr
                         f"{name}@L{level}", case, level, adapter)
 
 
-__all__ = ["published_checks"]
+__all__ = ["published_checks", "published_quantity"]

@@ -126,10 +126,14 @@ def planned_runs(selection: Selection) -> list[tuple[str, int, dict]]:
                     if selection.levels is None or level in selection.levels]
     for factory in selection.factories:
         label = factory_label(factory)
-        planned += [(label, level, {"factory": factory, "args": [level],
-                                    "kwargs": dict(selection.params)})
+        planned += [(label, level, factory_problem_spec(factory, level, selection.params))
                     for level in (selection.levels if selection.levels is not None else [0])]
     return planned
+
+
+def factory_problem_spec(factory: str, level: int, params: dict) -> dict:
+    """How a child process rebuilds the Problem of a Python factory (``module:function``)."""
+    return {"factory": factory, "args": [level], "kwargs": dict(params)}
 
 
 def factory_label(factory: str) -> str:

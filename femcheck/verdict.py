@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +23,9 @@ from femcheck.check_records import CheckRecord
 from femcheck.convergence import asymptotic_order, observed_order
 from femcheck.oracle import ORACLE
 from femcheck.result_rows import ResultRow, group_rows
+
+if TYPE_CHECKING:
+    from cases.case_checks import CaseCheck
 
 
 def oracle_tolerance(row: ResultRow, problem=None) -> tuple[float, str]:
@@ -77,12 +81,17 @@ def _status_checks(rows: list[ResultRow]) -> list[CheckRecord]:
     return records
 
 
-def _declared_checks(rows: list[ResultRow]) -> list[CheckRecord]:
+def _declared_checks(rows: list[ResultRow],
+                     orders: dict[str, list[CaseCheck]] | None = None) -> list[CheckRecord]:
+    """The common checks, the built-in cases' own (``CASE_CHECKS``) and the orders a Problem
+    declares itself (``orders`` by case label: a case file's [orders])."""
     from cases.case_checks import CASE_CHECKS, COMMON_CHECKS
 
     records = []
     for (case, adapter), group in group_rows(rows, "case", "adapter").items():
-        for declared in (*COMMON_CHECKS, *CASE_CHECKS.get(case, [])):
+        declared_checks = (*COMMON_CHECKS, *CASE_CHECKS.get(case, []),
+                           *(orders or {}).get(case, []))
+        for declared in declared_checks:
             if adapter == ORACLE and not declared.oracle_too:
                 continue
             check = Check(declared.quantity, declared.expected, declared.atol, declared.rtol,
@@ -105,6 +114,23 @@ def _declared_checks(rows: list[ResultRow]) -> list[CheckRecord]:
                 records.append(CheckRecord.of(evaluate(check, obtained), name, case, row.level,
                                               adapter))
     return records
+
+
+def _problem_orders(runs) -> dict[str, list[CaseCheck]]:
+    """Each case's ``Problem.expected_orders`` as order checks (the first level's Problem:
+    a case's levels share its description)."""
+    from cases.case_checks import CaseCheck
+
+    orders: dict[str, list[CaseCheck]] = {}
+    for run in runs:
+        if run.problem is not None and run.case not in orders:
+            orders[run.case] = [
+                CaseCheck(f"order:{expected.quantity}", expected.order, "analytic",
+                          expected.band, 0.0,
+                          f"{expected.reason or 'declared by the case'}; rate band "
+                          f"±{expected.band:g}")
+                for expected in run.problem.expected_orders]
+    return orders
 
 
 def _order(group: list[ResultRow], quantity: str,
@@ -180,7 +206,7 @@ def evaluate_checks(runs, rows: list[ResultRow], baseline_dir: Path, update_base
     return [
         *_status_checks(rows),
         *_oracle_checks(rows, {(run.case, run.level): run.problem for run in runs}),
-        *_declared_checks(rows),
+        *_declared_checks(rows, _problem_orders(runs)),
         *_baseline_checks(rows, Path(baseline_dir), update_baselines, baseline_roots),
     ]
 

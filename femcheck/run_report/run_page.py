@@ -4,9 +4,11 @@
 Sections in order: the verdict and how the run went (version, commit, command, cache hits,
 wall time per phase); the matrix of case levels × adapters (each cell pass, FAIL, error or
 skip with the worst difference to the oracle, its diagnosis on hover, a failure linked to
-its evidence); the failed checks grouped by case and adapter with their diagnosis; what
-was not run; a convergence table per case (deal.II's ConvergenceTable); then, folded away,
-the results per case, the convergence studies and every check; the plots; the environment.
+its evidence); the failed checks grouped by case and adapter with their diagnosis; the
+published reference values, each check with its source (apart from the baselines: "as
+the literature says", not "as before"); what was not run; a convergence table per case
+(deal.II's ConvergenceTable); then, folded away, the results per case, the convergence
+studies and every check; the plots; the environment.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import pandas as pd
 
 from femcheck import rendering
 from femcheck.oracle import ORACLE
+from femcheck.published_checks import published_quantity
 from femcheck.rendering import Bullets, Collapsed, Section, StatusTable, Verdict
 from femcheck.runner import RunResult
 
@@ -30,6 +33,10 @@ SUMMARY_COLUMNS = ("level", "adapter", "status", "n_dofs", "max_diff_vs_oracle",
                    "energy_diff_vs_oracle", "l2_relative_error", "h1_relative_error",
                    "strain_energy", "solver", "iterations", "time_assembly", "time_solve",
                    "time_wall", "cached")
+
+#: the columns of the published reference values' table, in order
+PUBLISHED_COLUMNS = ("case", "adapter", "quantity", "at", "obtained", "expected", "difference",
+                     "rtol", "atol", "tolerance", "status", "source")
 
 #: the columns of a failed check in its group
 FAILED_COLUMNS = ("level", "quantity", "obtained", "expected", "difference", "tolerance",
@@ -210,6 +217,20 @@ def checks_frame(result: RunResult) -> pd.DataFrame:
     return frame
 
 
+def published_values(checks: pd.DataFrame) -> pd.DataFrame:
+    """The published checks (source "published"): value obtained, published value, rtol and
+    atol, at which level or against the Richardson extrapolation, and where it is published."""
+    published = checks[checks["source"] == "published"] if not checks.empty else checks
+    if published.empty:
+        return pd.DataFrame(columns=list(PUBLISHED_COLUMNS))
+    table = published.assign(
+        quantity=[published_quantity(name) for name in published["name"]],
+        at=["extrapolated (Richardson, GCI study)" if level == "all" else f"level {level}"
+            for level in published["level"]],
+        source=published["reason"])
+    return table[list(PUBLISHED_COLUMNS)].reset_index(drop=True)
+
+
 def page_sections(result: RunResult, rows: pd.DataFrame, convergence: pd.DataFrame,
                   plots: dict[str, list[Path]],
                   tables: dict[str, pd.DataFrame] | None = None) -> list[Section]:
@@ -226,6 +247,11 @@ def page_sections(result: RunResult, rows: pd.DataFrame, convergence: pd.DataFra
     if groups:
         sections.append(Section("Failed checks, by case and adapter"))
         sections += groups
+    published = published_values(checks)
+    if not published.empty:
+        sections.append(Section("Reference values (published)", [
+            published, "Each published value checked for each adapter that solved the case, "
+            "within the tolerance the case states; never a baseline."]))
     not_run = rows[rows["status"] != "ok"] if not rows.empty else rows
     if not not_run.empty:
         sections.append(Section("Not run or failed",
@@ -266,5 +292,5 @@ def write_page(result: RunResult, rows: pd.DataFrame, convergence: pd.DataFrame,
                                 page_sections(result, rows, convergence, plots, tables))
 
 
-__all__ = ["anchor", "failed_groups", "page_sections", "summary_matrix", "summary_tables",
-           "verdict_line", "write_page"]
+__all__ = ["anchor", "failed_groups", "page_sections", "published_values", "summary_matrix",
+           "summary_tables", "verdict_line", "write_page"]
