@@ -1,0 +1,103 @@
+"""``femcheck run --problem module:function``: a Python factory (femcheck.api's
+``module:function``) through the command, with its checks and report, solved in isolated
+children like any case; usage errors (exit 2) that name the bad module or function."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from femcheck.cli import main
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "python" / "plate_tension.py"
+
+#: a factory stating a published value of its probe 1 % off the exact one: it must fail
+WRONG_PUBLISHED = '''
+from dataclasses import replace
+
+import numpy as np
+
+from contracts.reference_values import ReferenceValue
+from {module} import exact_displacement, plate
+
+
+def wrong_plate(level):
+    exact = exact_displacement(np.array([[1.3, 0.4]]))[0, 0]  # the probe's point
+    return replace(plate(level), published=(ReferenceValue(
+        "probe:ux_at_point", 1.01 * exact, 0.0, 1e-6, "a wrong book", "finest"),))
+'''
+
+
+@pytest.fixture
+def factories(tmp_path, monkeypatch):
+    """The plate example under a module name of this test's own (cached imports of another
+    test's folder cannot answer), in the current directory, as a user would have it."""
+    module = f"plates_{tmp_path.name.replace('-', '_')}"
+    (tmp_path / f"{module}.py").write_text(EXAMPLE.read_text())
+    (tmp_path / f"wrong_{module}.py").write_text(WRONG_PUBLISHED.format(module=module))
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    return module
+
+
+def run(tmp_path: Path, *arguments: str) -> int:
+    return main(["run", *arguments, "--levels", "0", "--report-dir", str(tmp_path / "report"),
+                 "--baseline-dir", str(tmp_path / "baselines"), "--no-cache", "--quiet"])
+
+
+def test_a_factory_runs_with_its_checks_and_report(tmp_path, factories):
+    status = run(tmp_path, "--problem", f"{factories}:plate", "--adapters", "reference,skfem")
+    assert status == 0
+    checks = json.loads((tmp_path / "report" / "checks.json").read_text())
+    assert {c["case"] for c in checks} == {"plate"}  # the label: the function's name
+    assert {c["adapter"] for c in checks} >= {"reference", "skfem"}
+    oracle = [c for c in checks if c["adapter"] == "skfem" and c["source"] == "oracle"]
+    analytic = [c for c in checks if c["source"] == "analytic"]
+    assert oracle and analytic and all(c["passed"] for c in oracle + analytic)
+    rows = json.loads((tmp_path / "report" / "results.json").read_text())
+    assert {(r["case"], r["adapter"], r["status"]) for r in rows} == {
+        ("plate", "reference", "ok"), ("plate", "skfem", "ok")}
+    assert "plate" in (tmp_path / "report" / "index.md").read_text()
+
+
+def test_a_factory_with_a_wrong_published_value_fails_the_run(tmp_path, factories):
+    """Negative test: the factory's published probe value, 1 % off, fails the run."""
+    status = run(tmp_path, "--problem", f"wrong_{factories}:wrong_plate", "--adapters",
+                 "reference")
+    assert status == 1
+    checks = json.loads((tmp_path / "report" / "checks.json").read_text())
+    failed = [c["name"] for c in checks if not c["passed"] and c["status"] != "missing"]
+    assert failed == ["wrong_plate/reference/published:probe:ux_at_point@L0"]
+
+
+@pytest.mark.parametrize("spec,named", [
+    ("no_such_module_here:plate", "no module 'no_such_module_here'"),
+    ("{module}:no_such_function", "has no function 'no_such_function'"),
+    ("{module}", "expected module:function"),
+])
+def test_a_missing_module_or_function_is_a_usage_error_naming_it(tmp_path, factories, capsys,
+                                                                  spec, named):
+    status = run(tmp_path, "--problem", spec.format(module=factories), "--adapters", "reference")
+    assert status == 2
+    error = capsys.readouterr().err
+    assert f"--problem {spec.format(module=factories)}" in error and named in error
+    assert not (tmp_path / "report").exists()  # refused before anything ran
+
+
+def test_a_factory_that_raises_is_a_usage_error_naming_it(tmp_path, factories, capsys):
+    (tmp_path / f"raising_{factories}.py").write_text(
+        "def plate(level):\n    raise ValueError('no mesh for this level')\n")
+    status = run(tmp_path, "--problem", f"raising_{factories}:plate", "--adapters", "reference")
+    assert status == 2
+    error = capsys.readouterr().err
+    assert f"--problem raising_{factories}:plate (level 0)" in error
+    assert "no mesh for this level" in error
+
+
+def test_two_factories_of_one_name_are_refused(tmp_path, factories, capsys):
+    status = run(tmp_path, "--problem", f"{factories}:plate", "--problem",
+                 f"wrong_{factories}:plate", "--adapters", "reference")
+    assert status == 2
+    assert "would both be case 'plate'" in capsys.readouterr().err
