@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from framework_contract import FrameworkContract
+from hyperelastic_contract import HyperelasticContract
 from test_adapters_crosscheck import problem_named, skip_unless_available
 
 skip_unless_available("nutils")
@@ -16,6 +17,10 @@ from adapters import get_adapter, nutils_adapter  # noqa: E402 (after the skip: 
 class TestNutils(FrameworkContract):
     adapter, module = "nutils", "nutils"
     mesh_builder = "adapters.nutils_adapter:nutils_topology"
+
+
+class TestNutilsHyperelastic(HyperelasticContract):
+    adapter = "nutils"
 
 
 def test_boundary_groups_are_element_edge_pairs_without_the_opposite_vertex():
@@ -61,3 +66,4 @@ def test_a_moved_vertex_is_an_error_naming_the_node():
     with pytest.raises(ValueError, match=r"node order mismatch: Problem node 3 is at"):
         basis = topology.basis("std", degree=1)
         nutils_adapter.check_basis_order(problem, topology, geometry, basis)
+
