@@ -23,6 +23,7 @@ from femcheck.stress.rigid_rotation import (
     rotation_study,
     round_off_bound,
 )
+from femcheck.stress.small_load import fitted_exponent, small_load_study
 from femcheck.stress.strong_compression import (
     compression_study,
     peak_stretch,
@@ -31,7 +32,11 @@ from femcheck.stress.strong_compression import (
     stvk_peak,
     uniaxial_force,
 )
-from femcheck.stress.studies import compression_findings, rotation_findings
+from femcheck.stress.studies import (
+    compression_findings,
+    rotation_findings,
+    small_load_findings,
+)
 
 # --- large rotation ----------------------------------------------------------------------
 
@@ -210,3 +215,36 @@ def test_fenicsx_inverted_stvk_equilibrium_is_refused():
         pytest.skip(reason)
     solution = adapter.solve(problem, {})
     assert "inverted" in admit(solution, problem, "fenicsx").reason
+
+
+# --- the small-load limit ---------------------------------------------------------------
+
+
+def test_every_nonlinear_code_approaches_its_linear_solution_as_the_load_squared():
+    table = small_load_study(cases=("bending2d",), fractions=(0.004, 0.008, 0.016),
+                             adapters=("reference", "skfem"))
+    findings = small_load_findings(table)
+    assert [status for status, _ in findings] == ["ok", "ok"], findings
+    for _, part in table.groupby("adapter"):
+        assert fitted_exponent(part["load_fraction"], part["difference"]) == pytest.approx(
+            2.0, abs=0.1)
+
+
+def test_a_linear_solve_labelled_nonlinear_fails_the_small_load_limit():
+    """Negative test: a code that answers the nonlinear Problem linearly has no difference
+    to fit (0 at every load): the finding must not pass."""
+    table = small_load_study(cases=("bending2d",), fractions=(0.004, 0.008),
+                             adapters=("tests.fault_adapters:CauchyStrainAdapter",))
+    assert (table["difference"] == 0.0).all()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        (status, _), = small_load_findings(table)
+    assert status == "fail"
+
+
+@pytest.mark.fenicsx
+@pytest.mark.parametrize("case", ["bending2d", "bending3d"])
+def test_fenicsx_converges_at_small_loads(case):
+    """FEniCSx's Newton used to stall above its bar at small loads (a first-step scale of
+    ‖f‖ only, no round-off rule): it must converge like the oracle."""
+    table = small_load_study(cases=(case,), fractions=(0.002,), adapters=("fenicsx",))
+    assert (table["status"] == "ok").all(), table["reason"].tolist()

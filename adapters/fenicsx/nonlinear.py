@@ -93,8 +93,29 @@ class FenicsxHyperelasticRun:
         return strain - self.load_factor * self.run.f.dot(compat.petsc_vector(self.u))
 
     def record_iterate(self, residual_vector) -> None:
-        """Called with each residual the NewtonSolver assembles: the history of a step."""
-        self.history.append((float(residual_vector.norm()), float(self.total_energy())))
+        """Called with each residual the NewtonSolver assembles: the history of a step.
+
+        It also keeps the stopping rule the oracle's: ‖r‖ ≤ rtol·max(‖λf‖, ‖∇U(u)‖ over all
+        dofs, ‖r₀‖) at the current iterate. With only ‖λf‖ in the first step (no previous
+        equilibrium) the bar lay below round-off wherever the internal forces dwarf the load
+        (a slender beam's clamp couple): Newton stalled at ~2e-11‖f‖ and failed at small loads.
+        And the oracle's round-off rule: a residual below 1e-8·scale that no longer halves has
+        reached its floor (UFL's Neo-Hookean residual floors at ~4e-12 of its scale in 3D,
+        above the rtol), so the iterate is accepted (reference.nonlinear.newton)."""
+        from petsc4py import PETSc
+
+        from . import compat
+
+        residual = float(residual_vector.norm())
+        self.history.append((residual, float(self.total_energy())))
+        internal = compat.assemble_vector(self.internal_form)
+        internal.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        scale = max(self.load_factor * self.run.f.norm(), internal.norm(), self.history[0][0])
+        self.newton.atol = self.rtol * scale
+        if len(self.history) >= 3:
+            previous = self.history[-2][0]
+            if previous <= 1e-8 * scale and residual > 0.5 * previous:
+                self.newton.atol = 2.0 * residual
 
     def solve_steps(self):
         from petsc4py import PETSc

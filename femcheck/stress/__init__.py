@@ -1,6 +1,6 @@
 """``femcheck stress``: numerical-stability stress tests, written as a report.
 
-Seven studies (``--studies``, default all), each a core function in its own module that
+Eight studies (``--studies``, default all), each a core function in its own module that
 returns tables, judged as findings in ``studies`` and written by ``study_page``:
 
 - ``critical_step`` (femcheck.stress.critical_step): explicit Euler's critical step by
@@ -18,7 +18,9 @@ returns tables, judged as findings in ``studies`` and written by ``study_page``:
   2(λ+μ)(1 − cos θ)²V, StVK's and Neo-Hookean's against round-off;
 - ``compression`` (femcheck.stress.strong_compression): a block in uniaxial strain squeezed
   to s = 0.2 through every capable adapter: StVK's force peaks at s = 1/√3 (found and
-  named), Neo-Hookean's grows without bound.
+  named), Neo-Hookean's grows without bound;
+- ``small_load`` (femcheck.stress.small_load): every nonlinear code's difference to its own
+  linear solution falls as the load squared (fitted slope, 2 ± 0.1).
 
 Each finding is "ok" (as theory predicts), "warn" (a limitation a user must know about:
 locking, a tolerance that stops working at some scale) or "fail" (femcheck, the oracle or

@@ -54,10 +54,12 @@ SIZES: dict[str, dict[str, dict]] = {
         "quality": dict(n=4, ratios=(1, 4, 16), perturbations=(0.0, 0.3), tet_level=0),
         "rotation": dict(dims=(2,), adapters=("reference", "skfem")),
         "compression": dict(steps=20, adapters=("reference", "skfem")),
+        "small_load": dict(cases=("bending2d",), fractions=(0.004, 0.008, 0.016),
+                           adapters=("reference", "skfem")),
     },
     "default": {name: {} for name in
                 ("critical_step", "locking", "conditioning", "scaling", "quality", "rotation",
-                 "compression")},
+                 "compression", "small_load")},
 }
 
 
@@ -376,6 +378,48 @@ def compression_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     return findings
 
 
+def study_small_load(options: dict, folder: Path) -> StudyResult:
+    from femcheck.stress.small_load import small_load_study
+
+    table = small_load_study(**options)
+    return StudyResult("small_load", "Small-load limit: nonlinear → linear as the load squared",
+                       {"small_load": table}, small_load_findings(table),
+                       [plot_to_file(folder / "small_load.png", lambda ax: draw_lines(
+                           ax, table[table["status"] == "ok"], ["case", "adapter"],
+                           x="load_fraction", y="difference", xlabel="load / full load",
+                           ylabel="max |u_nonlinear − u_linear|", xlog=True, ylog=True))])
+
+
+#: u_nl − u_lin = t²u₂ + O(t³): at t ≤ 0.032 the t³ term bends the fitted slope by a few
+#: hundredths at most (observed: 2.000–2.001)
+SMALL_LOAD_EXPONENT = (2.0, 0.1)
+
+
+def small_load_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
+    """Per case × adapter: the fitted exponent of the nonlinear − linear difference on the
+    load against 2 ± 0.1; a failed solve is a failure."""
+    from femcheck.stress.small_load import fitted_exponent
+
+    target, band = SMALL_LOAD_EXPONENT
+    findings = []
+    for (case, adapter), part in table.groupby(["case", "adapter"], sort=False):
+        where = f"{case} ({part['law'].iloc[0]}) through {adapter}"
+        failed = part[part["status"] != "ok"]
+        if not failed.empty:
+            findings.append(("fail", f"{where}: the solve failed at load "
+                             + "; ".join(f"{r.load_fraction:g}: {r.reason}"
+                                         for r in failed.itertuples())))
+            continue
+        slope = fitted_exponent(part["load_fraction"], part["difference"])
+        findings.append(("ok" if abs(slope - target) <= band else "fail",
+                         f"{where}: max|u_nl − u_lin| falls as load^{slope:.3f} (expected "
+                         f"{target:g} ± {band:g}) from {part['relative_difference'].iloc[-1]:.1e} "
+                         f"to {part['relative_difference'].iloc[0]:.1e} of the displacement at "
+                         f"loads {part['load_fraction'].iloc[-1]:g} → "
+                         f"{part['load_fraction'].iloc[0]:g}"))
+    return findings
+
+
 STUDIES: dict[str, Callable[[dict, Path], StudyResult]] = {
     "critical_step": study_critical_step,
     "locking": study_locking,
@@ -384,4 +428,5 @@ STUDIES: dict[str, Callable[[dict, Path], StudyResult]] = {
     "quality": study_quality,
     "rotation": study_rotation,
     "compression": study_compression,
+    "small_load": study_small_load,
 }
