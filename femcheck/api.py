@@ -241,7 +241,7 @@ def run(problems: str | Callable[..., Problem] | Sequence[str | Callable[..., Pr
         run``'s options (``options``: adapter name -> its options, e.g. {"solver": "cg"}).
     """
     from femcheck.harness import run_suite
-    from femcheck.runner import Selection
+    from femcheck.runner import Selection, check_case_labels
 
     if isinstance(problems, (str, bytes)) or callable(problems):
         problems = [problems]
@@ -253,6 +253,7 @@ def run(problems: str | Callable[..., Problem] | Sequence[str | Callable[..., Pr
                           levels=None if levels is None else [int(level) for level in levels],
                           n_ranks=n_ranks, timeout=timeout, options=dict(options or {}),
                           params=dict(params or {}), factories=[spec for spec, _ in specs])
+    check_case_labels(selection)
     with _children_import_from(folders):
         if baseline_dir is None and specs:
             baseline_dir = _module_folder(specs[0][0]) / "baselines"

@@ -99,17 +99,10 @@ def check_factories_build(factories: list[str], levels: list[int] | None,
     import importlib
 
     from contracts.problem import build_problem
-    from femcheck.runner import factory_label, factory_problem_spec, spec_key
+    from femcheck.runner import factory_problem_spec, spec_key
 
     if os.getcwd() not in sys.path and "" not in sys.path:  # the children's PYTHONPATH has it
         sys.path.append(os.getcwd())
-    labels: dict[str, str] = {}
-    for factory in factories:  # the case label is the function's name: it must be unique
-        other = labels.setdefault(factory_label(factory), factory)
-        if other != factory or factories.count(factory) > 1:
-            raise UsageError(f"--problem: {other} and {factory} would both be case "
-                             f"{factory_label(factory)!r}; give each function once, under "
-                             "its own name")
     built = {}
     for factory in factories:
         module_name, _, function_name = factory.partition(":")
@@ -275,7 +268,7 @@ def command_run(args: argparse.Namespace) -> int:
     import cases
     from adapters import ADAPTERS
     from femcheck.harness import run_suite
-    from femcheck.runner import Selection
+    from femcheck.runner import Selection, check_case_labels
 
     try:
         case_names = split_list(args.cases, "--cases")
@@ -318,15 +311,19 @@ def command_run(args: argparse.Namespace) -> int:
     options = {name: {"solver": args.solver} for name in adapter_names} if args.solver else {}
     jobs = check_jobs(args.jobs, args.scheduler)
     params = parse_params(args.param)
-    built = check_problems_build(case_names, levels, params, args.case_file)
-    built |= check_factories_build(args.problem, levels, params)
-    check_user_adapters_import(adapter_names, args.timeout)
-    report_dir = args.report_dir or Path("reports") / time.strftime("%Y%m%d-%H%M%S")
     selection = Selection(cases=case_names, adapters=adapter_names, levels=levels,
                           n_ranks=args.ranks, timeout=args.timeout, options=options, params=params,
                           case_files=args.case_file, factories=args.problem, jobs=jobs,
                           workers=args.workers,
                           scheduler=args.scheduler)
+    try:
+        check_case_labels(selection)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    built = check_problems_build(case_names, levels, params, args.case_file)
+    built |= check_factories_build(args.problem, levels, params)
+    check_user_adapters_import(adapter_names, args.timeout)
+    report_dir = args.report_dir or Path("reports") / time.strftime("%Y%m%d-%H%M%S")
     result, index = run_suite(selection, report_dir=report_dir, cache_dir=args.cache_dir,
                               baseline_dir=args.baseline_dir, use_cache=not args.no_cache,
                               update_baselines=args.update_baselines, quiet=args.quiet,

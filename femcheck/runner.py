@@ -131,6 +131,25 @@ def planned_runs(selection: Selection) -> list[tuple[str, int, dict]]:
     return planned
 
 
+def check_case_labels(selection: Selection) -> None:
+    """Raise ValueError naming a case file or factory whose case label is another run's, or
+    a built-in case's name: rows, checks, baselines and nodal output are keyed by the label,
+    so two problems under one label would be judged together (a built-in case's declared
+    checks and baselines applied to another problem)."""
+    import cases
+
+    owners = {name: f"the built-in case {name}" for name in selection.cases}
+    others = [(label, f"case file {path}") for label, path in
+              zip(case_file_labels(selection.case_files), selection.case_files)]
+    others += [(factory_label(factory), f"factory {factory}") for factory in selection.factories]
+    for label, what in others:
+        owner = owners.get(label, f"the built-in case {label}" if label in cases.CASES else None)
+        if owner is not None:
+            raise ValueError(f"{what} would have the case label {label!r}, as {owner}: their "
+                             "rows, checks and baselines would be mixed; rename it")
+        owners[label] = what
+
+
 def factory_problem_spec(factory: str, level: int, params: dict) -> dict:
     """How a child process rebuilds the Problem of a Python factory (``module:function``)."""
     return {"factory": factory, "args": [level], "kwargs": dict(params)}

@@ -100,4 +100,6 @@ def test_two_factories_of_one_name_are_refused(tmp_path, factories, capsys):
     status = run(tmp_path, "--problem", f"{factories}:plate", "--problem",
                  f"wrong_{factories}:plate", "--adapters", "reference")
     assert status == 2
-    assert "would both be case 'plate'" in capsys.readouterr().err
+    error = capsys.readouterr().err
+    assert f"factory wrong_{factories}:plate would have the case label 'plate', as factory " \
+           f"{factories}:plate" in error
