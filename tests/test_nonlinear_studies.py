@@ -248,3 +248,30 @@ def test_fenicsx_converges_at_small_loads(case):
     ‖f‖ only, no round-off rule): it must converge like the oracle."""
     table = small_load_study(cases=(case,), fractions=(0.002,), adapters=("fenicsx",))
     assert (table["status"] == "ok").all(), table["reason"].tolist()
+
+
+# --- femcheck bench --nonlinear ---------------------------------------------------------
+
+
+def test_bench_nonlinear_measures_newton_steps_against_the_linear_assembly():
+    from femcheck.work_precision.newton_cost import CASES, measure_newton_cost
+
+    table = measure_newton_cost(adapters=("reference",), repeats=1)
+    assert list(table["case"]) == list(CASES)
+    assert (table["status"] == "ok").all(), table["reason"].tolist()
+    # what the row says is what it measured: time per step = Newton time / iterations
+    assert np.allclose(table["per Newton step s"], table["Newton s"] / table["Newton its"],
+                       rtol=1e-12)
+    assert np.allclose(table["step / linear assembly"],
+                       table["per Newton step s"] / table["linear assembly s"], rtol=1e-12)
+    assert (table["Newton its"] >= table["load steps"]).all()
+
+
+def test_bench_nonlinear_fails_when_a_solve_fails(capsys):
+    from femcheck.cli import main
+    from femcheck.usage import EXIT_FAIL
+
+    status = main(["bench", "--nonlinear", "--repeats", "1", "--quiet",
+                   "--adapters", "tests.fault_adapters:RaisingSolveAdapter"])
+    assert status == EXIT_FAIL
+    assert "stiffness matrix is singular at dof 3" in capsys.readouterr().out

@@ -5,7 +5,9 @@ The command reads its options (``selection``), measures every case × level × a
 solver in isolated processes (``measurement``), derives the tables (``tables``: time per
 dof, exponents p of time ≈ c·dofsᵖ fitted by ``cost_fits``, the cheapest series to reach
 each target error), draws the plots (``figures``) and writes the folder (``page``).
-``--scale`` prints the 1e4 → 1e6-dof table of ``scale`` instead.
+``--scale`` prints the 1e4 → 1e6-dof table of ``scale`` instead; ``--nonlinear`` the time
+per Newton step per dof of the hyperelastic cases against the linear assembly
+(``newton_cost``).
 
 Exit status: 0 when every attempted run succeeded (a skipped adapter is not a failure),
 1 when a run failed or timed out, 2 on a usage error.
@@ -22,6 +24,7 @@ from femcheck.rendering import markdown_table
 from femcheck.usage import EXIT_FAIL, EXIT_PASS
 
 from .measurement import measure
+from .newton_cost import run_newton_cost
 from .page import write_bench_report
 from .scale import run_scale
 from .selection import add_arguments, command_line, selection_from_args
@@ -32,6 +35,8 @@ def run(args: argparse.Namespace) -> int:
     """``femcheck bench``: measure, write the report folder, print the tables."""
     if args.scale:
         return run_scale(args)
+    if args.nonlinear:
+        return run_newton_cost(args)
     selection, targets = selection_from_args(args)
     folder = args.report_dir or Path("reports") / time.strftime("bench-%Y%m%d-%H%M%S")
 

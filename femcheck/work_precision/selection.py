@@ -74,6 +74,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        help="--scale: the largest level to run")
     scale.add_argument("--rtol", type=float, default=1e-8,
                        help="--scale: CG's relative residual, every adapter")
+    parser.add_argument("--nonlinear", action="store_true",
+                        help="print the time per Newton step per dof of the hyperelastic cases "
+                             "(bending2d, compression2d, bending3d) against each adapter's "
+                             "linear assembly instead (--levels, --adapters, --repeats apply)")
 
 
 def selection_from_args(args: argparse.Namespace) -> tuple[BenchSelection, list[float]]:
