@@ -8,12 +8,15 @@ framework's P1 mass matrices ``dw_dot`` (order 2: exact for P1 × P1) times the 
 fields. A boundary group is a facet region of the group's vertices, checked to hold
 exactly the group's facets. Solvers: SfePy's ``ls.scipy_direct`` (SuperLU here), or its
 ``ls.pyamg_krylov`` CG preconditioned by pyamg smoothed aggregation with the rigid-body
-modes as near-null space. The dynamics' mass is ``dw_dot`` times ρh.
+modes as near-null space. The dynamics' mass is ``dw_dot`` times ρh. The hyperelastic
+laws: ours as SfePy total-Lagrangian terms (adapters/sfepy_nonlinear.py) under the shared
+Newton loop.
 """
 
 from __future__ import annotations
 
 import functools
+import time
 
 import numpy as np
 import scipy.sparse as sp
@@ -21,9 +24,11 @@ import scipy.sparse as sp
 from contracts.problem import Problem
 from contracts.rigid_modes import rigid_body_modes
 from contracts.solution import Solution, SolverInfo
+from contracts.solver_choice import NEWTON_RTOL
 
 from .assembled_system import (
     check_node_coordinates,
+    linear_system,
     load_vector,
     relative_residual,
     timed_solve,
@@ -118,10 +123,15 @@ class SfepyModel:
         """K, M = ρh ∫u·v and f (P1 loads through SfePy's mass matrices), SfePy's dofs."""
         problem = self.problem
         h = thickness(problem.material, problem.dim)
-        f = load_vector(problem, self.dof_of_node, problem.n_dofs,
-                        lambda: h * self.mass(), lambda group: h * self.mass(group))
         M = problem.material.rho * h * self.mass() if with_mass else None
-        return OwnMatrices(self.stiffness(plane), M, f, self.dof_of_node)
+        return OwnMatrices(self.stiffness(plane), M, self.loads(), self.dof_of_node)
+
+    def loads(self) -> np.ndarray:
+        """f: the P1 loads through SfePy's mass matrices (times h), SfePy's dofs."""
+        problem = self.problem
+        h = thickness(problem.material, problem.dim)
+        return load_vector(problem, self.dof_of_node, problem.n_dofs,
+                           lambda: h * self.mass(), lambda group: h * self.mass(group))
 
     def region(self, group: str):
         """The facet region of boundary group ``group``, checked to be exactly its facets."""
@@ -180,13 +190,16 @@ class SfepyAdapter(FrameworkMatrices, Adapter):
     debian_packages = DEBIAN_PACKAGES  # python3-sfepy has no pip metadata
     capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
+        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
+        *iterative_solvers,
     })
 
     def available(self) -> tuple[bool, str]:
         return module_available("sfepy.discrete.fem", "SfePy (Debian python3-sfepy)")
 
     def solve(self, problem: Problem, options: dict) -> Solution:
+        if problem.nonlinear:
+            return self.solve_hyperelastic(problem, options)
         solver = self.choose_solver(options, problem.n_dofs, problem.dim)
 
         def solve_free(model, system, A, b, free):
@@ -201,6 +214,33 @@ class SfepyAdapter(FrameworkMatrices, Adapter):
                            lambda model: own_linear_system(problem, model.own_matrices(
                                options.get("plane"), with_mass=False)),
                            solve_free, self.framework_versions)
+
+    def solve_hyperelastic(self, problem: Problem, options: dict) -> Solution:
+        """Newton on our laws as SfePy TL terms (adapters.sfepy_nonlinear), same load
+        steps and stopping rule as every code (adapters.hyperelastic_newton)."""
+        from .hyperelastic_newton import newton_load_steps
+        from .sfepy_nonlinear import hyperelastic_forms
+
+        start = time.perf_counter()
+        model = SfepyModel(problem)
+        timings = {"mesh": time.perf_counter() - start}
+        start = time.perf_counter()
+        f = model.loads()
+        # no K: the loads and Dirichlet data are all the Newton loop takes from it
+        system = linear_system(problem, sp.csr_matrix((len(f), len(f))), f, model.dof_of_node)
+        lam, mu = lame_parameters(problem.material, problem.dim)
+        # option "law" overrides the Problem's: it exists only for the negative tests
+        law = options.get("law", problem.material.law)
+        forms = hyperelastic_forms(model, sfepy(), law, lam, mu,
+                                   thickness(problem.material, problem.dim))
+        timings["assembly"] = time.perf_counter() - start
+        start = time.perf_counter()
+        solution = newton_load_steps(problem, forms, system, law, self.name,
+                                     "newton+superlu(sfepy-tl)", self.framework_versions(),
+                                     float(options.get("newton_rtol", NEWTON_RTOL)))
+        timings["solve"] = time.perf_counter() - start
+        solution.timings = timings
+        return solution
 
     def own_matrices(self, problem: Problem, with_mass: bool) -> OwnMatrices:
         return SfepyModel(problem).own_matrices(None, with_mass)

@@ -9,12 +9,17 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from framework_contract import FrameworkContract, moved_node
+from hyperelastic_contract import HyperelasticContract
 from test_adapters_crosscheck import problem_named, skip_unless_available
 
 from adapters import get_adapter
 
 ADAPTER = "sfepy"
 skip_unless_available(ADAPTER)
+
+
+class TestSfepyHyperelastic(HyperelasticContract):
+    adapter = ADAPTER
 
 
 class TestSfepyContract(FrameworkContract):
@@ -82,3 +87,27 @@ def test_iterative_solver_reports_failure_when_it_cannot_converge():
 def test_framework_versions_name_the_debian_package():
     """The cache key holds SfePy's Debian version (no pip metadata exists for it)."""
     assert get_adapter(ADAPTER).framework_versions()["python3-sfepy"].startswith("2021.4")
+
+
+@pytest.mark.parametrize("law", ["stvk", "neo_hookean"])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_tl_stress_and_modulus_are_the_oracles_first_piola_and_tangent(law, dim):
+    """The S and ℂ = 2∂S/∂C our SfePy terms hand over, pushed to the oracle's form: P = F S
+    and A_iJkL = δ_ik S_JL + F_iI ℂ_IJKL F_kK (the geometric and material parts SfePy's
+    dw_he_rtm assembles), at random large deformations. Independent derivations of one
+    formula in double precision: 1e-12 relative to the largest entry (entries of order
+    one)."""
+    from adapters.sfepy_nonlinear import stress_and_modulus
+    from reference.nonlinear import energies
+
+    lam, mu = 1.7, 0.6
+    H = 0.3 * np.random.default_rng(11).uniform(-1.0, 1.0, (7, dim, dim))
+    F = np.eye(dim) + H
+    S, modulus = stress_and_modulus(law, F, np.full(len(H), lam), np.full(len(H), mu))
+    oracle = {"stvk": (energies.stvk_stress, energies.stvk_tangent),
+              "neo_hookean": (energies.neo_hookean_stress, energies.neo_hookean_tangent)}[law]
+    P = F @ S
+    A = (np.einsum("ik,nJL->niJkL", np.eye(dim), S)
+         + np.einsum("niI,nIJKL,nkK->niJkL", F, modulus, F))
+    for obtained, expected in ((P, oracle[0](H, lam, mu)), (A, oracle[1](H, lam, mu))):
+        assert np.abs(obtained - expected).max() <= 1e-12 * np.abs(expected).max()
