@@ -54,6 +54,10 @@ def test_each_example_passes_its_checks(tmp_path, case_file, published, orders):
         passed = {c["quantity"] for c in checks if c["source"] == "published"
                   and c["adapter"] == adapter and c["passed"]}
         assert passed == set(published), (adapter, passed)
+        # the case file declares the same orders ([orders]): checked by femcheck itself
+        declared = {c["quantity"] for c in checks if c["quantity"].startswith("order:")
+                    and c["adapter"] == adapter and c["passed"]}
+        assert declared == {f"order:{norm}" for norm in orders}, (adapter, declared)
         for norm, order in orders.items():
             [study] = [c for c in convergence if c["adapter"] == adapter
                        and c["quantity"] == norm and c["study"] == "observed order"]
