@@ -7,30 +7,29 @@ order, and with ``Ordering.byVDIM`` node i, component c is vertex dof i's vdof c
 checked. mfem ≥ 4.8 needs numpy ≥ 2, hence the pin; the serial wheel has no direct solver
 and no AMG (hypre is in the parallel build only): the direct solve hands MFEM's K to
 scipy's SuperLU, the iterative one is MFEM's CG with a symmetric Gauss-Seidel smoother.
-The dynamics' mass is MFEM's VectorMassIntegrator with ρh.
+The dynamics' mass is MFEM's VectorMassIntegrator with ρh. The hyperelastic laws: MFEM's
+NonlinearForm with a Python integrator (adapters/mfem_nonlinear.py; MFEM's own models are
+other laws) under the shared Newton loop.
 """
 
 from __future__ import annotations
-
-import time
 
 import numpy as np
 import scipy.sparse as sp
 
 from contracts.problem import Problem
 from contracts.solution import Solution, SolverInfo
+from contracts.solver_choice import NEWTON_RTOL
 
 from .assembled_system import (
     check_node_coordinates,
-    condensed,
-    linear_system,
     load_vector,
     relative_residual,
-    solution_of,
+    timed_solve,
 )
 from .base import Adapter, distribution_version, module_available
 from .lame import lame_parameters, thickness
-from .node_major import FrameworkMatrices, OwnMatrices
+from .node_major import FrameworkMatrices, OwnMatrices, own_linear_system
 from .skfem_adapter import solve_direct
 
 #: MFEM's CG stops on the preconditioned residual √(rᵀBr); the Euclidean one is checked
@@ -135,6 +134,21 @@ class MfemModel:
                                              mfem.Ordering.byVDIM)
         self.dof_of_node = vertex_dofs(self.mesh, self.space, problem)
 
+    def load_vector(self) -> np.ndarray:
+        """f: the P1 load fields times MFEM's VectorMassIntegrator matrices, point loads."""
+        import mfem.ser as mfem
+
+        space = self.space
+        h = mfem.ConstantCoefficient(thickness(self.problem.material, self.problem.dim))
+
+        def facet_mass(group: str) -> sp.csr_matrix:
+            marker = mfem.intArray([int(g == group) for g in self.groups])
+            return assembled_matrix(space, mfem.VectorMassIntegrator(h), marker)
+
+        return load_vector(self.problem, self.dof_of_node, space.GetVSize(),
+                           lambda: assembled_matrix(space, mfem.VectorMassIntegrator(h)),
+                           facet_mass)
+
     def own_matrices(self, plane: str | None, with_mass: bool) -> OwnMatrices:
         """K (ElasticityIntegrator), M = ∫ρh u·v and f (VectorMassIntegrator times the P1
         load fields), in MFEM's vdofs."""
@@ -143,16 +157,10 @@ class MfemModel:
         problem, space = self.problem, self.space
         lam, mu = lame_parameters(problem.material, problem.dim, plane)
         h = thickness(problem.material, problem.dim)
-        lam_h, mu_h, h_coefficient = (mfem.ConstantCoefficient(v) for v in (h * lam, h * mu, h))
+        lam_h, mu_h = (mfem.ConstantCoefficient(v) for v in (h * lam, h * mu))
         K = assembled_matrix(space, mfem.ElasticityIntegrator(lam_h, mu_h))
 
-        def facet_mass(group: str) -> sp.csr_matrix:
-            marker = mfem.intArray([int(g == group) for g in self.groups])
-            return assembled_matrix(space, mfem.VectorMassIntegrator(h_coefficient), marker)
-
-        f = load_vector(problem, self.dof_of_node, space.GetVSize(),
-                        lambda: assembled_matrix(space, mfem.VectorMassIntegrator(h_coefficient)),
-                        facet_mass)
+        f = self.load_vector()
         M = None
         if with_mass:
             density = mfem.ConstantCoefficient(problem.material.rho * h)
@@ -169,39 +177,63 @@ class MfemAdapter(FrameworkMatrices, Adapter):
     distributions = ("mfem", "numpy", "scipy")
     capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
+        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
+        *iterative_solvers,
     })
 
     def available(self) -> tuple[bool, str]:
         return module_available("mfem.ser", "PyMFEM")
 
     def solve(self, problem: Problem, options: dict) -> Solution:
-        timings = {}
-        start = time.perf_counter()
+        if problem.nonlinear:
+            return self.solve_hyperelastic(problem, options)
+        solver = self.choose_solver(options, problem.n_dofs, problem.dim)
+
+        def solve_free(model, system, A, b, free):
+            if solver == "superlu-scipy":
+                u_free, info = solve_direct(A, b)
+                info.name = solver
+                return u_free, info
+            return solve_cg_gs(A, b, float(options.get("rtol", 1e-10)),
+                               int(options.get("maxiter", 20000)))
+
+        return timed_solve(self.name, problem, lambda: MfemModel(problem),
+                           lambda model: own_linear_system(problem, model.own_matrices(
+                               options.get("plane"), with_mass=False)),
+                           solve_free,
+                           lambda: {"mfem": distribution_version("mfem"), "numpy": np.__version__,
+                                    "scipy": distribution_version("scipy")})
+
+    def solve_hyperelastic(self, problem: Problem, options: dict) -> Solution:
+        """Newton on MFEM's NonlinearForm with a Python hyperelastic integrator
+        (adapters.mfem_nonlinear), same load steps and stopping rule as every code
+        (adapters.hyperelastic_newton)."""
+        import time
+
+        from .assembled_system import linear_system
+        from .hyperelastic_newton import newton_load_steps
+        from .mfem_nonlinear import hyperelastic_forms
+
+        timings, start = {}, time.perf_counter()
         model = MfemModel(problem)
         timings["mesh"] = time.perf_counter() - start
-
         start = time.perf_counter()
-        own = model.own_matrices(options.get("plane"), with_mass=False)
-        system = linear_system(problem, own.K, own.f, own.dof_of_node)
-        A, b, free = condensed(system)
+        f = model.load_vector()
+        # no K: the loads and Dirichlet data are all the Newton loop takes from it
+        system = linear_system(problem, sp.csr_matrix((len(f), len(f))), f, model.dof_of_node)
+        lam, mu = lame_parameters(problem.material, problem.dim)
+        # option "law" overrides the Problem's: it exists only for the negative tests
+        law = options.get("law", problem.material.law)
+        forms = hyperelastic_forms(problem, model.space, law, lam, mu,
+                                   thickness(problem.material, problem.dim), as_scipy)
         timings["assembly"] = time.perf_counter() - start
-
         start = time.perf_counter()
-        solver = self.choose_solver(options, problem.n_dofs, problem.dim)
-        if solver == "superlu-scipy":
-            u_free, info = solve_direct(A, b)
-            info.name = solver
-        else:
-            u_free, info = solve_cg_gs(A, b, float(options.get("rtol", 1e-10)),
-                                       int(options.get("maxiter", 20000)))
+        solution = newton_load_steps(
+            problem, forms, system, law, self.name, "newton+superlu",
+            {"mfem": distribution_version("mfem"), "numpy": np.__version__,
+             "scipy": distribution_version("scipy")},
+            float(options.get("newton_rtol", NEWTON_RTOL)))
         timings["solve"] = time.perf_counter() - start
-
-        start = time.perf_counter()
-        solution = solution_of(self.name, problem, system, u_free, free, info,
-                               {"mfem": distribution_version("mfem"), "numpy": np.__version__,
-                                "scipy": distribution_version("scipy")})
-        timings["postprocess"] = time.perf_counter() - start
         solution.timings = timings
         return solution
 

@@ -15,7 +15,14 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from .study_figures import draw_critical_steps, draw_lines, draw_scale_map, plot_to_file
+from .study_figures import (
+    draw_compression,
+    draw_critical_steps,
+    draw_lines,
+    draw_rotation_energies,
+    draw_scale_map,
+    plot_to_file,
+)
 
 STATUSES = ("ok", "warn", "fail")
 
@@ -45,9 +52,14 @@ SIZES: dict[str, dict[str, dict]] = {
                                            {"L": 4.0, "D": 1.0, "E": 1.0, "P": 1.0}),),
                         moduli=(1e-3, 1.0, 1e12), lengths=(1e-6, 1.0, 1e6)),
         "quality": dict(n=4, ratios=(1, 4, 16), perturbations=(0.0, 0.3), tet_level=0),
+        "rotation": dict(dims=(2,), adapters=("reference", "skfem")),
+        "compression": dict(steps=20, adapters=("reference", "skfem")),
+        "small_load": dict(cases=("bending2d",), fractions=(0.004, 0.008, 0.016),
+                           adapters=("reference", "skfem")),
     },
     "default": {name: {} for name in
-                ("critical_step", "locking", "conditioning", "scaling", "quality")},
+                ("critical_step", "locking", "conditioning", "scaling", "quality", "rotation",
+                 "compression", "small_load")},
 }
 
 
@@ -251,10 +263,170 @@ def study_quality(options: dict, folder: Path) -> StudyResult:
                        {"quality": table}, findings, plots)
 
 
+def study_rotation(options: dict, folder: Path) -> StudyResult:
+    from femcheck.stress.rigid_rotation import rotation_study
+
+    table = rotation_study(**options)
+    return StudyResult("rotation", "Large rotation: the linear model's spurious energy (slides)",
+                       {"rotation": table}, rotation_findings(table),
+                       [plot_to_file(folder / "rotation.png",
+                                     lambda ax: draw_rotation_energies(ax, table))])
+
+
+#: the closed form U_linear(θ) is exact for P1 (F is constant per element): it must hold to
+#: the linear direct solves' round-off floor
+ROTATION_RTOL = 1e-10
+
+
+def rotation_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
+    """Per dim × law × adapter: the linear energy against 2(λ+μ)(1 − cos θ)²V, the
+    hyperelastic ones against the round-off bound; a failed solve is a failure. Every node
+    is prescribed, so each displacement must be (R − I)X to round-off of the bar's length."""
+    from femcheck.stress.rigid_rotation import LENGTH
+
+    findings = []
+    for (dim, law, adapter), part in table.groupby(["dim", "law", "adapter"], sort=False):
+        where = f"{dim}D {law} through {adapter}"
+        failed = part[part["status"] != "ok"]
+        if not failed.empty:
+            findings.append(("fail", f"{where}: the solve failed at "
+                             + "; ".join(f"{r.angle:g}°: {r.reason}" for r in failed.itertuples())))
+            continue
+        energies = ", ".join(f"{r.angle:g}° {r.strain_energy:.3g}" for r in part.itertuples())
+        placed = part["max_displacement_error"].max()
+        if law == "linear":
+            off = float((part["strain_energy"] / part["expected_energy"] - 1.0).abs().max())
+            ok = off <= ROTATION_RTOL and bool(np.all(np.diff(part["strain_energy"]) > 0))
+            findings.append(("ok" if ok else "fail",
+                             f"{where}: the Cauchy strain is not rotation invariant — a rigid "
+                             f"rotation stores U = {energies} (grows with θ), the closed form "
+                             f"2(λ+μ)(1 − cos θ)²V to {off:.1e} (allowed {ROTATION_RTOL:g}: "
+                             "exact for P1, round-off only)"))
+        else:
+            worst = float((part["strain_energy"].abs() / part["round_off_bound"]).max())
+            bound = part["round_off_bound"].max()
+            findings.append(("ok" if worst <= 1.0 else "fail",
+                             f"{where}: rigid rotations store U = {energies}: at most "
+                             f"{worst:.1e} of the round-off bound {bound:.1e} "
+                             "(Green strain is rotation invariant; the bound is the first-order "
+                             "round-off of F from the rotated coordinates)"))
+        if placed > 1e-12 * LENGTH:
+            findings.append(("fail", f"{where}: the displacement is not the prescribed rotation "
+                             f"(off by {placed:.1e}; every node is prescribed)"))
+    return findings
+
+
+def study_compression(options: dict, folder: Path) -> StudyResult:
+    from femcheck.stress.strong_compression import compression_study
+
+    table = compression_study(**options)
+    return StudyResult("compression",
+                       "StVK under strong compression against Neo-Hookean (uniaxial strain)",
+                       {"compression": table}, compression_findings(table),
+                       [plot_to_file(folder / "compression.png",
+                                     lambda ax: draw_compression(ax, table))])
+
+
+#: every node is prescribed, so F = diag(1, s) exactly: forces agree with the closed forms
+#: to round-off (the linear direct solves' floor)
+COMPRESSION_RTOL = 1e-10
+#: a least-squares cubic through samples of a cubic is exact up to round-off times the
+#: conditioning of its (scaled) Vandermonde system, far below this
+PEAK_TOLERANCE = 1e-8
+
+
+def compression_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
+    """Per law × adapter: the forces against the closed forms; StVK's peak stretch and force
+    found from the code's forces against 1/√3 and −(λ+2μ)/(3√3) (named as a warning: the
+    law's known weakness); Neo-Hookean's force monotone."""
+    from femcheck.stress.strong_compression import peak_stretch, squeezed_block, stvk_peak
+
+    findings = []
+    for (law, adapter), part in table.groupby(["law", "adapter"], sort=False):
+        where = f"{law} through {adapter}"
+        if (part["status"] != "ok").any():
+            findings.append(("fail", f"{where}: the solve failed: {part['reason'].iloc[0]}"))
+            continue
+        scale = float(part["expected_force"].abs().max())
+        off = float((part["force"] - part["expected_force"]).abs().max()) / scale
+        findings.append(("ok" if off <= COMPRESSION_RTOL else "fail",
+                         f"{where}: the top force at {len(part)} stretches down to "
+                         f"s = {part['stretch'].min():.2g} matches the closed form P_yy(s) to "
+                         f"{off:.1e} of its largest (allowed {COMPRESSION_RTOL:g}: every node "
+                         "prescribed, F exact)"))
+        s, force = part["stretch"].to_numpy(), part["force"].to_numpy()
+        if law == "stvk":
+            found_s, found_force = peak_stretch(s, force)
+            exact_s, exact_force = stvk_peak(squeezed_block())
+            agrees = (abs(found_s - exact_s) <= PEAK_TOLERANCE
+                      and abs(found_force / exact_force - 1.0) <= PEAK_TOLERANCE)
+            findings.append(("warn" if agrees else "fail",
+                             f"{where}: StVK LOSES CONVEXITY under compression — the force peaks "
+                             f"at stretch {found_s:.6f} (analytic 1/√3 = {exact_s:.6f}) with "
+                             f"{found_force:.4g} (analytic −(λ+2μ)/(3√3) = {exact_force:.4g}), "
+                             f"then falls to {force[-1]:.3g} at s = {s[-1]:.2g}; squashed flat an "
+                             f"element costs only (λ+2μ)/8 per volume, so nothing stops it "
+                             f"inverting (energy at s = {s[-1]:.2g}: "
+                             f"{part['energy_per_volume'].iloc[-1]:.3g}; peak within "
+                             f"{PEAK_TOLERANCE:g})"))
+        else:
+            monotone = bool(np.all(np.diff(force) < 0.0))
+            findings.append(("ok" if monotone else "fail",
+                             f"{where}: the compressive force grows monotonically to "
+                             f"{force[-1]:.3g} at s = {s[-1]:.2g} (energy "
+                             f"{part['energy_per_volume'].iloc[-1]:.3g}; ψ → ∞ as J → 0)"))
+    return findings
+
+
+def study_small_load(options: dict, folder: Path) -> StudyResult:
+    from femcheck.stress.small_load import small_load_study
+
+    table = small_load_study(**options)
+    return StudyResult("small_load", "Small-load limit: nonlinear → linear as the load squared",
+                       {"small_load": table}, small_load_findings(table),
+                       [plot_to_file(folder / "small_load.png", lambda ax: draw_lines(
+                           ax, table[table["status"] == "ok"], ["case", "adapter"],
+                           x="load_fraction", y="difference", xlabel="load / full load",
+                           ylabel="max |u_nonlinear − u_linear|", xlog=True, ylog=True))])
+
+
+#: u_nl − u_lin = t²u₂ + O(t³): at t ≤ 0.032 the t³ term bends the fitted slope by a few
+#: hundredths at most (observed: 2.000–2.001)
+SMALL_LOAD_EXPONENT = (2.0, 0.1)
+
+
+def small_load_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
+    """Per case × adapter: the fitted exponent of the nonlinear − linear difference on the
+    load against 2 ± 0.1; a failed solve is a failure."""
+    from femcheck.stress.small_load import fitted_exponent
+
+    target, band = SMALL_LOAD_EXPONENT
+    findings = []
+    for (case, adapter), part in table.groupby(["case", "adapter"], sort=False):
+        where = f"{case} ({part['law'].iloc[0]}) through {adapter}"
+        failed = part[part["status"] != "ok"]
+        if not failed.empty:
+            findings.append(("fail", f"{where}: the solve failed at load "
+                             + "; ".join(f"{r.load_fraction:g}: {r.reason}"
+                                         for r in failed.itertuples())))
+            continue
+        slope = fitted_exponent(part["load_fraction"], part["difference"])
+        findings.append(("ok" if abs(slope - target) <= band else "fail",
+                         f"{where}: max|u_nl − u_lin| falls as load^{slope:.3f} (expected "
+                         f"{target:g} ± {band:g}) from {part['relative_difference'].iloc[-1]:.1e} "
+                         f"to {part['relative_difference'].iloc[0]:.1e} of the displacement at "
+                         f"loads {part['load_fraction'].iloc[-1]:g} → "
+                         f"{part['load_fraction'].iloc[0]:g}"))
+    return findings
+
+
 STUDIES: dict[str, Callable[[dict, Path], StudyResult]] = {
     "critical_step": study_critical_step,
     "locking": study_locking,
     "conditioning": study_conditioning,
     "scaling": study_scaling,
     "quality": study_quality,
+    "rotation": study_rotation,
+    "compression": study_compression,
+    "small_load": study_small_load,
 }
