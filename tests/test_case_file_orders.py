@@ -30,7 +30,8 @@ def beam_with_orders(folder: Path, energy_order: float) -> Path:
     folder.mkdir()
     for mesh in BEAM.glob("beam_*.msh"):
         shutil.copy(mesh, folder / mesh.name)
-    text = (BEAM / "beam.toml").read_text() + ORDERS.replace("{order}", repr(energy_order))
+    example = (BEAM / "beam.toml").read_text().split("\n[orders]")[0]  # its own: replaced
+    text = example + ORDERS.replace("{order}", repr(energy_order))
     (folder / "beam.toml").write_text(text)
     return folder / "beam.toml"
 
