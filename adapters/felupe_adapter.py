@@ -23,7 +23,12 @@ from contracts.problem import Problem, nodal_field
 from contracts.rigid_modes import rigid_body_modes
 from contracts.solution import Solution
 
-from .assembled_system import check_node_coordinates, condensed, linear_system, solution_of
+from .assembled_system import (
+    LinearSystem,
+    check_node_coordinates,
+    linear_system,
+    timed_solve,
+)
 from .base import Adapter, distribution_version, module_available
 from .lame import thickness
 from .node_major import FrameworkMatrices, OwnMatrices
@@ -114,6 +119,17 @@ def traction_vector(problem: Problem, h: float) -> np.ndarray:
     return f.ravel()
 
 
+def load_vector(problem: Problem, mesh, dof_of_node: np.ndarray) -> np.ndarray:
+    """Tractions, body forces and point loads in FElupe's dofs, exactly (see above)."""
+    h = thickness(problem.material, problem.dim)
+    f = traction_vector(problem, h)
+    if problem.body_forces:
+        f += body_force_vector(problem, mesh, h)
+    for point in problem.point_loads:
+        f[dof_of_node[point.node]] += np.asarray(point.force, dtype=float)
+    return f
+
+
 def felupe_matrices(problem: Problem, mesh, field, dof_of_node: np.ndarray, plane: str | None,
                     with_mass: bool):
     """(K, M = ∫ρh u·v or None, f): FElupe's linear-elastic SolidBody's K and its mass matrix
@@ -124,11 +140,7 @@ def felupe_matrices(problem: Problem, mesh, field, dof_of_node: np.ndarray, plan
     h = thickness(problem.material, problem.dim)
     body = felupe.SolidBody(material_law(problem, plane), field)
     K = (h * body.assemble.matrix()).tocsr()
-    f = traction_vector(problem, h)
-    if problem.body_forces:
-        f += body_force_vector(problem, mesh, h)
-    for point in problem.point_loads:
-        f[dof_of_node[point.node]] += np.asarray(point.force, dtype=float)
+    f = load_vector(problem, mesh, dof_of_node)
     M = None
     if with_mass:
         exact = region(mesh, problem.dim, LOAD_QUADRATURE_ORDER[problem.dim])
@@ -145,50 +157,68 @@ class FelupeAdapter(FrameworkMatrices, Adapter):
     name = "felupe"
     direct_solvers = ("superlu(felupe-K)",)
     iterative_solvers = ("cg+pyamg-sa(felupe-K)",)
-    distributions = ("felupe", "numpy", "scipy", "pyamg")
+    distributions = ("felupe", "tensortrax", "numpy", "scipy", "pyamg")
     capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
+        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
+        *iterative_solvers,
     })
 
     def available(self) -> tuple[bool, str]:
         ok, reason = module_available("felupe", "FElupe")
         return (ok, reason) if not ok else module_available("pyamg", "pyamg")
 
+    def can_solve(self, problem: Problem) -> tuple[bool, str]:
+        capable, why = super().can_solve(problem)
+        if capable and problem.material.law == "stvk":  # FElupe's StVK is autodiff only
+            from .felupe_nonlinear import stvk_unavailable
+
+            missing = stvk_unavailable()
+            return (False, missing) if missing else (True, "")
+        return capable, why
+
     def solve(self, problem: Problem, options: dict) -> Solution:
         import felupe
 
-        timings = {}
-        start = time.perf_counter()
-        mesh = felupe_mesh(problem)
-        field = felupe.FieldContainer([felupe.Field(region(mesh, problem.dim), dim=problem.dim)])
-        dof_of_node = dof_map(problem, mesh, field)
-        timings["mesh"] = time.perf_counter() - start
+        if problem.nonlinear:  # FElupe's Newton (adapters.felupe_nonlinear)
+            from .felupe_nonlinear import solve_hyperelastic
 
-        start = time.perf_counter()
-        K, _, f = felupe_matrices(problem, mesh, field, dof_of_node, options.get("plane"), False)
-        system = linear_system(problem, K, f, dof_of_node)
-        A, b, free = condensed(system)
-        timings["assembly"] = time.perf_counter() - start
-
-        start = time.perf_counter()
+            start = time.perf_counter()
+            mesh = felupe_mesh(problem)
+            mesh_time = time.perf_counter() - start
+            solution = solve_hyperelastic(
+                problem, options, self.name, mesh, region,
+                checked_dofs=lambda field: dof_map(problem, mesh, field),
+                loads=lambda dof_of_node: load_vector(problem, mesh, dof_of_node))
+            solution.timings = {"mesh": mesh_time, **solution.timings}
+            return solution
         solver = self.choose_solver(options, problem.n_dofs, problem.dim)
-        if solver in self.direct_solvers:
-            u_free, info = solve_direct(A, b)
-        else:
-            u_free, info = solve_cg_amg(A, b, rigid_body_modes(problem.mesh.points)[free],
-                                        float(options.get("rtol", 1e-10)),
-                                        int(options.get("maxiter", 2000)),
-                                        blocksize=node_blocks(free, problem.dim))
-        info.name = solver
-        timings["solve"] = time.perf_counter() - start
 
-        start = time.perf_counter()
-        versions = {d: distribution_version(d) for d in self.distributions}
-        solution = solution_of(self.name, problem, system, u_free, free, info, versions)
-        timings["postprocess"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        def build():
+            mesh = felupe_mesh(problem)
+            field = felupe.FieldContainer([felupe.Field(region(mesh, problem.dim),
+                                                        dim=problem.dim)])
+            return mesh, field, dof_map(problem, mesh, field)
+
+        def assemble(model) -> LinearSystem:
+            mesh, field, dof_of_node = model
+            K, _, f = felupe_matrices(problem, mesh, field, dof_of_node, options.get("plane"),
+                                      False)
+            return linear_system(problem, K, f, dof_of_node)
+
+        def solve_free(model, system, A, b, free):
+            if solver in self.direct_solvers:
+                u_free, info = solve_direct(A, b)
+            else:
+                u_free, info = solve_cg_amg(A, b, rigid_body_modes(problem.mesh.points)[free],
+                                            float(options.get("rtol", 1e-10)),
+                                            int(options.get("maxiter", 2000)),
+                                            blocksize=node_blocks(free, problem.dim))
+            info.name = solver
+            return u_free, info
+
+        return timed_solve(self.name, problem, build, assemble, solve_free,
+                           lambda: {d: distribution_version(d) for d in self.distributions})
 
     def own_matrices(self, problem: Problem, with_mass: bool) -> OwnMatrices:
         import felupe

@@ -24,7 +24,12 @@ import scipy.sparse as sp
 from contracts.problem import Problem, nodal_field
 from contracts.solution import Solution, SolverInfo
 
-from .assembled_system import condensed, linear_system, relative_residual, solution_of
+from .assembled_system import (
+    LinearSystem,
+    linear_system,
+    relative_residual,
+    timed_solve,
+)
 from .base import Adapter, distribution_version, module_available
 from .lame import lame_parameters, thickness
 from .mesh_maps import locate_facets
@@ -91,6 +96,26 @@ def nutils_forms(problem: Problem, model: dict, plane: str | None, with_mass: bo
     """(K as {"nutils", "scipy"}, M = ∂²/∂u² ∫½ρh u·u or None, f = ∂/∂u of the load integrals)."""
     from nutils import function
 
+    topology, geometry, basis = (model[k] for k in ("topology", "geometry", "basis"))
+    n, dim = problem.mesh.n_nodes, problem.dim
+    argument = function.Argument("u", (n * dim,))
+    u = basis @ np.reshape(argument, (n, dim))
+    h = thickness(problem.material, dim)
+    K = stiffness(problem, u, geometry, topology, h, plane)
+    f = load_vector(problem, model)
+    M = None
+    if with_mass:
+        kinetic = topology.integral(0.5 * problem.material.rho * h * (u @ u)
+                                    * function.J(geometry), degree=LOAD_DEGREE)
+        mass = function.derivative(function.derivative(kinetic, "u"), "u").eval(legacy=True)
+        M = sp.csr_matrix(mass.export("csr"))
+    return K, M, f
+
+
+def load_vector(problem: Problem, model: dict) -> np.ndarray:
+    """f = ∂/∂u of the load integrals of the P1 fields (degree 2: exact) plus point loads."""
+    from nutils import function
+
     topology, geometry, basis, groups = (model[k] for k in ("topology", "geometry", "basis",
                                                             "groups"))
     n, dim = problem.mesh.n_nodes, problem.dim
@@ -101,7 +126,6 @@ def nutils_forms(problem: Problem, model: dict, plane: str | None, with_mass: bo
     def nodal(values):  # a P1 field
         return basis @ nodal_field(values, n, dim)
 
-    K = stiffness(problem, u, geometry, topology, h, plane)
     loads = [topology.integral(h * (nodal(b.values) @ u) * function.J(geometry),
                                degree=LOAD_DEGREE)
              for b in problem.body_forces]
@@ -113,13 +137,7 @@ def nutils_forms(problem: Problem, model: dict, plane: str | None, with_mass: bo
         f += function.derivative(functools.reduce(operator.add, loads), "u").eval()
     for point in problem.point_loads:
         f[point.node * dim:(point.node + 1) * dim] += np.asarray(point.force, dtype=float)
-    M = None
-    if with_mass:
-        kinetic = topology.integral(0.5 * problem.material.rho * h * (u @ u)
-                                    * function.J(geometry), degree=LOAD_DEGREE)
-        mass = function.derivative(function.derivative(kinetic, "u"), "u").eval(legacy=True)
-        M = sp.csr_matrix(mass.export("csr"))
-    return K, M, f
+    return f
 
 
 def stiffness(problem: Problem, u, geometry, topology, h: float, plane: str | None) -> dict:
@@ -145,53 +163,52 @@ class NutilsAdapter(FrameworkMatrices, Adapter):
     distributions = ("nutils", "numpy", "scipy")
     capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
+        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
+        *iterative_solvers,
     })
 
     def available(self) -> tuple[bool, str]:
         return module_available("nutils", "Nutils")
 
     def solve(self, problem: Problem, options: dict) -> Solution:
-        timings = {}
-        start = time.perf_counter()
-        model = nutils_model(problem)
         n, dim = problem.mesh.n_nodes, problem.dim
-        dof_of_node = np.arange(n * dim).reshape(n, dim)
-        timings["mesh"] = time.perf_counter() - start
+        if problem.nonlinear:  # Newton on ψ (adapters.nutils_nonlinear)
+            from .nutils_nonlinear import solve_hyperelastic
 
-        start = time.perf_counter()
-        K, _, f = nutils_forms(problem, model, options.get("plane"), with_mass=False)
-        system = linear_system(problem, K["scipy"], f, dof_of_node)
-        timings["assembly"] = time.perf_counter() - start
-
-        start = time.perf_counter()
-        matrix = K["nutils"]
-        constrain = np.full(n * dim, np.nan)
-        constrain[system.constrained] = system.prescribed[system.constrained]
+            start = time.perf_counter()
+            model = nutils_model(problem)
+            mesh_time = time.perf_counter() - start
+            solution = solve_hyperelastic(problem, options, self.name, model,
+                                          load_vector(problem, model))
+            solution.timings = {"mesh": mesh_time, **solution.timings}
+            return solution
         solver = self.choose_solver(options, problem.n_dofs, dim)
-        A, b, free = condensed(system)
-        if solver in self.direct_solvers:
-            solution_vector = matrix.solve(f, constrain=constrain, solver="direct")
-            info = SolverInfo(name=solver)
-        else:
-            solution_vector, info = self.cg(matrix, f, constrain, float(options.get("rtol", 1e-10)),
-                                            int(options.get("maxiter", 20000)))
-        timings["solve"] = time.perf_counter() - start
-        if solution_vector is None:  # no iterate comes back from a failed Nutils solve
-            return Solution(adapter=self.name, case=problem.name, level=problem.level,
-                            status="failed",
-                            reason=f"{info.name} did not reach rtol {info.rtol} "
-                                   f"in {info.iterations} iterations",
-                            solver=info, n_dofs=problem.n_dofs, timings=timings)
-        info.residual = relative_residual(A, b, solution_vector[free])
+        matrix = None  # Nutils' own K, which its solvers take
 
-        start = time.perf_counter()
-        versions = {d: distribution_version(d) for d in self.distributions}
-        solution = solution_of(self.name, problem, system, solution_vector[free], free, info,
-                               versions)
-        timings["postprocess"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        def assemble(model) -> LinearSystem:
+            nonlocal matrix
+            K, _, f = nutils_forms(problem, model, options.get("plane"), with_mass=False)
+            matrix = K["nutils"]
+            return linear_system(problem, K["scipy"], f, np.arange(n * dim).reshape(n, dim))
+
+        def solve_free(model, system, A, b, free):
+            constrain = np.full(n * dim, np.nan)
+            constrain[system.constrained] = system.prescribed[system.constrained]
+            if solver in self.direct_solvers:
+                solution_vector = matrix.solve(system.f, constrain=constrain, solver="direct")
+                info = SolverInfo(name=solver)
+            else:
+                solution_vector, info = self.cg(matrix, system.f, constrain,
+                                                float(options.get("rtol", 1e-10)),
+                                                int(options.get("maxiter", 20000)))
+            if solution_vector is None:  # no iterate comes back from a failed Nutils solve
+                return None, info
+            info.residual = relative_residual(A, b, solution_vector[free])
+            return solution_vector[free], info
+
+        return timed_solve(self.name, problem, lambda: nutils_model(problem), assemble,
+                           solve_free,
+                           lambda: {d: distribution_version(d) for d in self.distributions})
 
     def own_matrices(self, problem: Problem, with_mass: bool) -> OwnMatrices:
         K, M, f = nutils_forms(problem, nutils_model(problem), None, with_mass)

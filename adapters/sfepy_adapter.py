@@ -8,7 +8,9 @@ framework's P1 mass matrices ``dw_dot`` (order 2: exact for P1 × P1) times the 
 fields. A boundary group is a facet region of the group's vertices, checked to hold
 exactly the group's facets. Solvers: SfePy's ``ls.scipy_direct`` (SuperLU here), or its
 ``ls.pyamg_krylov`` CG preconditioned by pyamg smoothed aggregation with the rigid-body
-modes as near-null space. The dynamics' mass is ``dw_dot`` times ρh.
+modes as near-null space. The dynamics' mass is ``dw_dot`` times ρh. The hyperelastic
+laws: ours as SfePy total-Lagrangian terms (adapters/sfepy_nonlinear.py) under the shared
+Newton loop.
 """
 
 from __future__ import annotations
@@ -22,18 +24,19 @@ import scipy.sparse as sp
 from contracts.problem import Problem
 from contracts.rigid_modes import rigid_body_modes
 from contracts.solution import Solution, SolverInfo
+from contracts.solver_choice import NEWTON_RTOL
 
 from .assembled_system import (
     check_node_coordinates,
-    condensed,
     linear_system,
     load_vector,
-    solution_of,
+    relative_residual,
+    timed_solve,
 )
 from .base import Adapter, module_available
 from .lame import lame_parameters, thickness
-from .node_major import FrameworkMatrices, OwnMatrices
-from .skfem_adapter import AMG_SETTINGS_3D, relative_residual
+from .node_major import FrameworkMatrices, OwnMatrices, own_linear_system
+from .skfem_adapter import AMG_SETTINGS_3D
 
 #: P1 × P1 products (loads, mass) are degree 2: order 2 is exact.
 QUADRATURE_ORDER = 2
@@ -120,10 +123,15 @@ class SfepyModel:
         """K, M = ρh ∫u·v and f (P1 loads through SfePy's mass matrices), SfePy's dofs."""
         problem = self.problem
         h = thickness(problem.material, problem.dim)
-        f = load_vector(problem, self.dof_of_node, problem.n_dofs,
-                        lambda: h * self.mass(), lambda group: h * self.mass(group))
         M = problem.material.rho * h * self.mass() if with_mass else None
-        return OwnMatrices(self.stiffness(plane), M, f, self.dof_of_node)
+        return OwnMatrices(self.stiffness(plane), M, self.loads(), self.dof_of_node)
+
+    def loads(self) -> np.ndarray:
+        """f: the P1 loads through SfePy's mass matrices (times h), SfePy's dofs."""
+        problem = self.problem
+        h = thickness(problem.material, problem.dim)
+        return load_vector(problem, self.dof_of_node, problem.n_dofs,
+                           lambda: h * self.mass(), lambda group: h * self.mass(group))
 
     def region(self, group: str):
         """The facet region of boundary group ``group``, checked to be exactly its facets."""
@@ -182,40 +190,55 @@ class SfepyAdapter(FrameworkMatrices, Adapter):
     debian_packages = DEBIAN_PACKAGES  # python3-sfepy has no pip metadata
     capabilities = frozenset({
         "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
+        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
+        *iterative_solvers,
     })
 
     def available(self) -> tuple[bool, str]:
         return module_available("sfepy.discrete.fem", "SfePy (Debian python3-sfepy)")
 
     def solve(self, problem: Problem, options: dict) -> Solution:
-        timings = {}
+        if problem.nonlinear:
+            return self.solve_hyperelastic(problem, options)
+        solver = self.choose_solver(options, problem.n_dofs, problem.dim)
+
+        def solve_free(model, system, A, b, free):
+            if solver in self.direct_solvers:
+                u_free = np.asarray(sfepy()["ScipyDirect"]({}, method="superlu")(b, mtx=A.tocsc()))
+                return u_free, SolverInfo(name=solver, residual=relative_residual(A, b, u_free))
+            near_null = rigid_body_modes(problem.mesh.points)[free]
+            return solve_pyamg_cg(A, b, near_null, problem.dim, float(options.get("rtol", 1e-10)),
+                                  int(options.get("maxiter", 2000)))
+
+        return timed_solve(self.name, problem, lambda: SfepyModel(problem),
+                           lambda model: own_linear_system(problem, model.own_matrices(
+                               options.get("plane"), with_mass=False)),
+                           solve_free, self.framework_versions)
+
+    def solve_hyperelastic(self, problem: Problem, options: dict) -> Solution:
+        """Newton on our laws as SfePy TL terms (adapters.sfepy_nonlinear), same load
+        steps and stopping rule as every code (adapters.hyperelastic_newton)."""
+        from .hyperelastic_newton import newton_load_steps
+        from .sfepy_nonlinear import hyperelastic_forms
+
         start = time.perf_counter()
         model = SfepyModel(problem)
-        timings["mesh"] = time.perf_counter() - start
-
+        timings = {"mesh": time.perf_counter() - start}
         start = time.perf_counter()
-        own = model.own_matrices(options.get("plane"), with_mass=False)
-        system = linear_system(problem, own.K, own.f, own.dof_of_node)
-        A, b, free = condensed(system)
+        f = model.loads()
+        # no K: the loads and Dirichlet data are all the Newton loop takes from it
+        system = linear_system(problem, sp.csr_matrix((len(f), len(f))), f, model.dof_of_node)
+        lam, mu = lame_parameters(problem.material, problem.dim)
+        # option "law" overrides the Problem's: it exists only for the negative tests
+        law = options.get("law", problem.material.law)
+        forms = hyperelastic_forms(model, sfepy(), law, lam, mu,
+                                   thickness(problem.material, problem.dim))
         timings["assembly"] = time.perf_counter() - start
-
         start = time.perf_counter()
-        solver = self.choose_solver(options, problem.n_dofs, problem.dim)
-        if solver in self.direct_solvers:
-            u_free = np.asarray(sfepy()["ScipyDirect"]({}, method="superlu")(b, mtx=A.tocsc()))
-            info = SolverInfo(name=solver, residual=relative_residual(A, b, u_free))
-        else:
-            near_null = rigid_body_modes(problem.mesh.points)[free]
-            u_free, info = solve_pyamg_cg(A, b, near_null, problem.dim,
-                                          float(options.get("rtol", 1e-10)),
-                                          int(options.get("maxiter", 2000)))
+        solution = newton_load_steps(problem, forms, system, law, self.name,
+                                     "newton+superlu(sfepy-tl)", self.framework_versions(),
+                                     float(options.get("newton_rtol", NEWTON_RTOL)))
         timings["solve"] = time.perf_counter() - start
-
-        start = time.perf_counter()
-        solution = solution_of(self.name, problem, system, u_free, free, info,
-                               self.framework_versions())
-        timings["postprocess"] = time.perf_counter() - start
         solution.timings = timings
         return solution
 
