@@ -275,3 +275,24 @@ def test_bench_nonlinear_fails_when_a_solve_fails(capsys):
                    "--adapters", "tests.fault_adapters:RaisingSolveAdapter"])
     assert status == EXIT_FAIL
     assert "stiffness matrix is singular at dof 3" in capsys.readouterr().out
+
+
+def test_past_the_limit_load_stvk_has_no_equilibrium_and_neo_hookean_has_one():
+    from femcheck.stress.strong_compression import force_control_study
+    from femcheck.stress.studies import force_control_findings
+
+    table = force_control_study(adapters=("reference", "skfem"))
+    statuses = [status for status, _ in force_control_findings(table)]
+    assert statuses == ["warn", "warn", "ok", "ok"], table["reason"].tolist()
+
+
+def test_a_stvk_equilibrium_past_the_limit_load_is_a_failure():
+    """Negative test: a code answering linearly (right side out at any load) returns a
+    StVK 'equilibrium' the oracle does not have: a failure, not the known weakness."""
+    from femcheck.stress.strong_compression import force_control_study
+    from femcheck.stress.studies import force_control_findings
+
+    table = force_control_study(laws=("stvk",),
+                                adapters=("tests.fault_adapters:CauchyStrainAdapter",))
+    (status, text), = force_control_findings(table)
+    assert status == "fail" and "where the oracle finds none" in text

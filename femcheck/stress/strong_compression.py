@@ -14,7 +14,11 @@ reports the force its top needs, the reaction R(s) = P_yy(s) × width (thickness
 
 ``compression_study`` solves both laws through every capable adapter and tabulates each
 step's force against the closed forms; ``peak_stretch`` finds StVK's peak from a code's
-forces (a cubic through them: P_yy is exactly cubic in s).
+forces (a cubic through them: P_yy is exactly cubic in s). ``force_control_study`` is the
+same weakness under a dead load, by Newton: compression2d at pressure ``PRESSURE`` (past
+StVK's limit load) has a right-side-out Neo-Hookean equilibrium and none for StVK; every
+code must find the first and fail (or be refused at admission, femcheck.admission) on
+the second.
 """
 
 from __future__ import annotations
@@ -28,6 +32,8 @@ E, NU = 10.0, 0.3
 FINAL_STRETCH = 0.2
 STEPS = 40
 LAWS = ("stvk", "neo_hookean")
+#: compression2d's pressure (E = 10) beyond StVK's limit load, in 8 load steps
+PRESSURE, PRESSURE_STEPS = 3.0, 8
 
 
 def squeezed_block(law: str = "stvk", final_stretch: float = FINAL_STRETCH,
@@ -125,4 +131,27 @@ def compression_study(laws=LAWS, final_stretch: float = FINAL_STRETCH, steps: in
             rows.append({"law": law, "adapter": name, "status": "ok", "reason": "",
                          "stretch": s[k], "force": force[k], "expected_force": expected[k],
                          "energy_per_volume": step.strain_energy})
+    return pd.DataFrame(rows)
+
+
+def force_control_study(laws=LAWS, adapters=None) -> pd.DataFrame:
+    """One row per law × adapter: compression2d at ``PRESSURE``, the Solution as admitted
+    (status, reason) and the top corner's vertical displacement."""
+    import cases
+    from femcheck.admission import admit
+    from femcheck.runner import problem_spec
+    from femcheck.stress.framework_solves import capable_adapters, solve_specs
+
+    runs = [(name, problem_spec("compression2d", 0, {"law": law, "p": PRESSURE,
+                                                     "steps": PRESSURE_STEPS}))
+            for law in laws for name in capable_adapters((law,), adapters)]
+    rows = []
+    for (name, spec), solution in zip(runs, solve_specs(runs)):
+        problem = cases.build(*spec["args"], **spec["kwargs"])
+        solution = admit(solution, problem, name)
+        corner = problem.probes["corner_uy"].node
+        rows.append({"law": spec["kwargs"]["law"], "adapter": name, "pressure": PRESSURE,
+                     "status": solution.status, "reason": solution.reason,
+                     "corner_uy": float(solution.displacement[corner, 1]) if solution.ok
+                     else np.nan})
     return pd.DataFrame(rows)

@@ -317,12 +317,14 @@ def rotation_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
 
 
 def study_compression(options: dict, folder: Path) -> StudyResult:
-    from femcheck.stress.strong_compression import compression_study
+    from femcheck.stress.strong_compression import compression_study, force_control_study
 
     table = compression_study(**options)
+    forced = force_control_study(adapters=options.get("adapters"))
     return StudyResult("compression",
                        "StVK under strong compression against Neo-Hookean (uniaxial strain)",
-                       {"compression": table}, compression_findings(table),
+                       {"compression": table, "compression_force_control": forced},
+                       compression_findings(table) + force_control_findings(forced),
                        [plot_to_file(folder / "compression.png",
                                      lambda ax: draw_compression(ax, table))])
 
@@ -417,6 +419,26 @@ def small_load_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
                          f"to {part['relative_difference'].iloc[0]:.1e} of the displacement at "
                          f"loads {part['load_fraction'].iloc[-1]:g} → "
                          f"{part['load_fraction'].iloc[0]:g}"))
+    return findings
+
+
+def force_control_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
+    """compression2d past StVK's limit load: Neo-Hookean must be solved, StVK must not
+    return a (right-side-out) equilibrium the oracle does not have."""
+    findings = []
+    for row in table.itertuples():
+        where = f"compression2d at p = {row.pressure:g}, {row.law} through {row.adapter}"
+        if row.law == "neo_hookean":
+            findings.append(("ok" if row.status == "ok" else "fail",
+                             f"{where}: {'solved' if row.status == 'ok' else 'FAILED'} "
+                             f"(corner u_y {row.corner_uy:.4g}; ψ → ∞ as J → 0 keeps it right "
+                             f"side out){'' if row.status == 'ok' else ': ' + row.reason}"))
+        else:
+            findings.append(("warn" if row.status != "ok" else "fail",
+                             f"{where}: no equilibrium with every element right side out past "
+                             f"StVK's limit load — {row.reason[:300]}" if row.status != "ok"
+                             else f"{where}: returned an admitted equilibrium (corner u_y "
+                             f"{row.corner_uy:.4g}) where the oracle finds none"))
     return findings
 
 
