@@ -17,7 +17,7 @@ PointLoad at every node scaled by the load factor (dead loads). Newton is FElupe
 the prescribed values set before each step and our stopping rule as its ``check``:
 ‖r_free‖ ≤ rtol · max(‖λ f‖, ‖f_int‖, ‖r_free at the step's start‖), rtol = NEWTON_RTOL
 (option "newton_rtol"), or a stall at round-off below 1e-8 of that scale (as
-adapters/skfem_nonlinear.py). FElupe takes full steps (no line search).
+adapters/hyperelastic_newton.py). FElupe takes full steps (no line search).
 """
 
 from __future__ import annotations

@@ -9,9 +9,11 @@ strain the 3D tensors have C₃₃ = 1, so I₁ gains 1 and E, I₃ are the in-p
 residual and tangent are Nutils' derivatives of Π (``solver.System``), Newton is
 ``solver.Newton`` with Nutils' direct linear solver (its default, Arnoldi to 1e-3, would
 be an inexact Newton). Prescribed values are Nutils constraints, set before each step;
-the iterations stop by our rule ‖r_free‖ ≤ rtol · max(‖λ f‖, ‖f_int‖, ‖r_free at the
-step's start‖), rtol = NEWTON_RTOL (option "newton_rtol"), or at a stall at round-off
-below 1e-8 of that scale (as adapters/skfem_nonlinear.py). Full steps, no line search.
+the iterations stop by the shared rule ‖r_free‖ ≤ rtol · max(‖λ f‖, ‖f_int‖, ‖r_free at
+the step's start‖), rtol = NEWTON_RTOL (option "newton_rtol"), or at a stall at round-off
+below 1e-8 of that scale (adapters/hyperelastic_newton.py), with f_int taken at the step's
+start (at each iterate it would cost a Newton iteration more). Full steps: Nutils'
+LinesearchNewton stalls on these cases (docs/decisions.md).
 """
 
 from __future__ import annotations
