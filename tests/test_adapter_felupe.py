@@ -22,6 +22,13 @@ class TestFelupe(FrameworkContract):
 class TestFelupeHyperelastic(HyperelasticContract):
     adapter = "felupe"
 
+    def solved(self, problem, options=None):
+        """As the contract's, skipping StVK (also as the negative tests' other law) where
+        tensortrax, which FElupe's StVK needs, is not installed."""
+        if (options or {}).get("law", problem.material.law) == "stvk":
+            pytest.importorskip("tensortrax", reason="FElupe's StVK needs tensortrax")
+        return super().solved(problem, options)
+
 
 @pytest.mark.parametrize("dim", [2, 3])
 def test_load_rule_integrates_quadratics_exactly(dim):
@@ -90,6 +97,8 @@ def test_felupe_laws_are_the_oracles_energy_stress_and_tangent(law, dim):
     from adapters.felupe_nonlinear import hyperelastic_law
     from reference.nonlinear import energies
 
+    if law == "stvk":
+        pytest.importorskip("tensortrax", reason="FElupe's StVK needs tensortrax")
     lam, mu = 1.7, 0.6
     H = _gradients(dim)
     F = _felupe_F(H)
