@@ -296,3 +296,11 @@ def test_a_stvk_equilibrium_past_the_limit_load_is_a_failure():
                                 adapters=("tests.fault_adapters:CauchyStrainAdapter",))
     (status, text), = force_control_findings(table)
     assert status == "fail" and "where the oracle finds none" in text
+
+
+def test_a_skipping_adapter_is_a_warning_not_a_failure():
+    import pandas as pd
+
+    table = pd.DataFrame([{"dim": 2, "law": "stvk", "angle": 10.0, "adapter": "x",
+                           "status": "skipped", "reason": "needs an extra"}])
+    assert rotation_findings(table) == [("warn", "2D stvk through x: skipped: needs an extra")]

@@ -278,6 +278,15 @@ def study_rotation(options: dict, folder: Path) -> StudyResult:
 ROTATION_RTOL = 1e-10
 
 
+def skipped_finding(findings: list, where: str, part: pd.DataFrame) -> bool:
+    """Adds a warning for an adapter that skipped every run (it claims the law but cannot
+    do it here: a limitation, not a disagreement, as in ``femcheck run``); True if so."""
+    if not (part["status"] == "skipped").all():
+        return False
+    findings.append(("warn", f"{where}: skipped: {part['reason'].iloc[0]}"))
+    return True
+
+
 def rotation_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     """Per dim × law × adapter: the linear energy against 2(λ+μ)(1 − cos θ)²V, the
     hyperelastic ones against the round-off bound; a failed solve is a failure. Every node
@@ -287,6 +296,8 @@ def rotation_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     findings = []
     for (dim, law, adapter), part in table.groupby(["dim", "law", "adapter"], sort=False):
         where = f"{dim}D {law} through {adapter}"
+        if skipped_finding(findings, where, part):
+            continue
         failed = part[part["status"] != "ok"]
         if not failed.empty:
             findings.append(("fail", f"{where}: the solve failed at "
@@ -346,6 +357,8 @@ def compression_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     findings = []
     for (law, adapter), part in table.groupby(["law", "adapter"], sort=False):
         where = f"{law} through {adapter}"
+        if skipped_finding(findings, where, part):
+            continue
         if (part["status"] != "ok").any():
             findings.append(("fail", f"{where}: the solve failed: {part['reason'].iloc[0]}"))
             continue
@@ -406,6 +419,8 @@ def small_load_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     findings = []
     for (case, adapter), part in table.groupby(["case", "adapter"], sort=False):
         where = f"{case} ({part['law'].iloc[0]}) through {adapter}"
+        if skipped_finding(findings, where, part):
+            continue
         failed = part[part["status"] != "ok"]
         if not failed.empty:
             findings.append(("fail", f"{where}: the solve failed at load "
@@ -428,7 +443,9 @@ def force_control_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     findings = []
     for row in table.itertuples():
         where = f"compression2d at p = {row.pressure:g}, {row.law} through {row.adapter}"
-        if row.law == "neo_hookean":
+        if row.status == "skipped":
+            findings.append(("warn", f"{where}: skipped: {row.reason}"))
+        elif row.law == "neo_hookean":
             findings.append(("ok" if row.status == "ok" else "fail",
                              f"{where}: {'solved' if row.status == 'ok' else 'FAILED'} "
                              f"(corner u_y {row.corner_uy:.4g}; ψ → ∞ as J → 0 keeps it right "
