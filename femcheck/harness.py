@@ -11,11 +11,13 @@ import shlex
 import shutil
 import sys
 import time
+from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
+import pandas as pd
 
 from contracts.problem import Problem
 from femcheck import environment
@@ -204,8 +206,9 @@ def run_suite(
     number of finest levels an observed order is fitted on (``fit_levels``, all when None).
     ``built``: Problems the caller built already, by ``runner.spec_key`` (not built again).
     ``analyse_while_solving``: each case level's rows and nodal files are made in a thread as
-    soon as its last adapter is solved, while later levels solve (the result is the same
-    either way: each level's analysis depends on that level alone).
+    soon as its last adapter is solved, and a case's plots once its last level is, while
+    later levels solve (the result is the same either way: a level's analysis depends on
+    that level alone, a case's plots on its levels alone).
     """
     from contracts.checks import DEFAULT_BASELINE_DIR
     from femcheck.published_checks import published_checks
@@ -229,19 +232,34 @@ def run_suite(
         phases[name] = time.perf_counter() - mark
         mark = time.perf_counter()
 
-    from femcheck.run_report import stage_report_folder, write_nodal_level, write_report
+    from femcheck.run_report import case_plots, stage_report_folder, write_nodal_level, write_report
 
-    # the nodal files go straight into the report's staging folder, level by level
+    # the nodal files and each case's plots go straight into the report's staging folder
     nodal = stage_report_folder(Path(report_dir)) / "nodal" if analyse_while_solving else None
     analyser = ThreadPoolExecutor(1, thread_name_prefix="femcheck-analysis")
     analysed = {}  # id(run) → the future of its rows
+    levels_left = Counter(case for case, _, _ in planned_runs(selection))
+    case_rows: dict[str, list[ResultRow]] = {}
+    drawn: dict[str, dict[str, list[Path]]] = {}  # each case's plots, once its last level is in
 
     def analyse_level(run: CaseLevel) -> list[ResultRow]:
         rows = analyse_run(run, cache)
         if nodal is not None:
             nodal.mkdir(exist_ok=True)
             write_nodal_level(run, nodal)
+            case_rows.setdefault(run.case, []).extend(rows)
+            levels_left[run.case] -= 1
+            if levels_left[run.case] == 0:  # levels are analysed in planned order
+                drawn[run.case] = draw_case(run.case, case_rows.pop(run.case))
         return rows
+
+    def draw_case(case: str, rows: list[ResultRow]) -> dict[str, list[Path]]:
+        frame = pd.DataFrame([row.as_flat_dict() for row in rows])
+        ok = frame[frame["status"] == "ok"]
+        if ok.empty:
+            return {}
+        studies = pd.DataFrame(convergence_studies(rows, fit_levels))  # the case's own
+        return case_plots(case, ok, studies, nodal.parent, cache)
 
     def level_solved(run: CaseLevel) -> None:
         analysed[id(run)] = analyser.submit(analyse_level, run)
@@ -266,7 +284,8 @@ def run_suite(
                | environment.machine() | {f"version {k}": v for k, v in versions.items()})
         duration = time.perf_counter() - started
         result = RunResult(selection, runs, rows, convergence, checks, env, duration, phases)
-        index = write_report(result, Path(report_dir), cache, nodal_written=nodal is not None)
+        index = write_report(result, Path(report_dir), cache, nodal_written=nodal is not None,
+                             drawn_plots=drawn)
     except BaseException:  # an interrupted or failed run leaves no staging folder behind
         analyser.shutdown(wait=True, cancel_futures=True)  # nothing is written after this
         if nodal is not None:

@@ -46,5 +46,12 @@ def test_overlapped_and_sequential_analysis_give_identical_reports(tmp_path):
                 np.load(folders[False] / "nodal" / name) as old:
             assert new.files == old.files
             assert all(np.array_equal(new[key], old[key]) for key in new.files), name
+    # each case's plots, drawn from its own rows while later cases solved, are the very
+    # images drawn from the whole run's table (Agg renders the same data to the same bytes)
+    plots = sorted(path.name for path in folders[True].glob("*.png"))
+    assert plots == sorted(path.name for path in folders[False].glob("*.png"))
+    assert "convergence_manufactured2d.png" in plots and "differences_square.png" in plots
+    for name in (n for n in plots if n != "timings.png"):  # that one plots the run's times
+        assert (folders[True] / name).read_bytes() == (folders[False] / name).read_bytes(), name
     # nothing is left beside the report: the staging folder was renamed into place
     assert sorted(p.name for p in tmp_path.iterdir()) == ["False", "True"]

@@ -27,25 +27,26 @@ from femcheck.runner import RunResult
 from .baseline_diff import write_baseline_diffs
 from .junit import write_junit
 from .nodal import write_nodal_level, write_nodal_results
-from .run_figures import write_plots
+from .run_figures import case_plots, write_plots
 from .run_page import verdict_line, write_page
 from .staging import publish_report_folder, stage_report_folder
 
 
 def write_report(result: RunResult, folder: Path, cache: ResultCache | None = None,
-                 nodal_written: bool = False) -> Path:
+                 nodal_written: bool = False, drawn_plots: dict | None = None) -> Path:
     """Write every report file into ``folder``; returns the path of index.md.
 
     Everything is written into a staging folder (``stage_report_folder``) that is renamed
     to ``folder`` once complete; a failure removes the staging folder and leaves any
     earlier report untouched. Plots already drawn from the same data are copied from
     ``cache`` (none kept without one). ``nodal_written``: the staging folder's nodal/
-    holds every level's files already (the harness writes them while solving).
+    holds every level's files already (the harness writes them while solving);
+    ``drawn_plots``: each case's plots drawn into it already (``run_figures.case_plots``).
     """
     folder = Path(folder)
     staging = stage_report_folder(folder)
     try:
-        write_report_files(result, staging, cache, nodal_written)
+        write_report_files(result, staging, cache, nodal_written, drawn_plots)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
@@ -54,9 +55,9 @@ def write_report(result: RunResult, folder: Path, cache: ResultCache | None = No
 
 
 def write_report_files(result: RunResult, folder: Path, cache: ResultCache | None,
-                       nodal_written: bool = False) -> None:
+                       nodal_written: bool = False, drawn_plots: dict | None = None) -> None:
     """Every report file into the existing ``folder``, in place (no staging); nodal/ only
-    unless ``nodal_written``."""
+    unless ``nodal_written``, the plots of the cases not in ``drawn_plots``."""
     started = time.perf_counter()
     flat_rows = [row.as_flat_dict() for row in result.rows]
     rows = pd.DataFrame(flat_rows)
@@ -69,12 +70,12 @@ def write_report_files(result: RunResult, folder: Path, cache: ResultCache | Non
     (folder / "environment.json").write_text(json.dumps(result.environment, indent=1))
     if not nodal_written:
         write_nodal_results(result, folder / "nodal")
-    plots = write_plots(rows, convergence, folder, cache)
+    plots = write_plots(rows, convergence, folder, cache, drawn_plots)
     write_junit(result, folder / "junit.xml")
     write_baseline_diffs(result, folder / "baselines")
     result.phases["report files and plots"] = time.perf_counter() - started  # the page is last
     write_page(result, rows, convergence, plots, folder)
 
 
-__all__ = ["publish_report_folder", "stage_report_folder", "verdict_line", "write_nodal_level",
-           "write_report", "write_report_files"]
+__all__ = ["case_plots", "publish_report_folder", "stage_report_folder", "verdict_line",
+           "write_nodal_level", "write_report", "write_report_files"]

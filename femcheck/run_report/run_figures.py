@@ -15,31 +15,64 @@ from femcheck.oracle import ORACLE
 
 
 def write_plots(rows: pd.DataFrame, convergence: pd.DataFrame, folder: Path,
-                cache: ResultCache | None = None) -> dict[str, list[Path]]:
-    """PNG plots; returns {section: [paths]}."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+                cache: ResultCache | None = None,
+                drawn: dict[str, dict[str, list[Path]]] | None = None) -> dict[str, list[Path]]:
+    """PNG plots; returns {section: [paths]}. ``drawn``: the plots of the cases drawn
+    already (``case_plots``, by case: the harness draws a case's once its last level is in)."""
     plots: dict[str, list[Path]] = {"convergence": [], "differences": [], "timings": []}
     if rows.empty:
         return plots
     ok = rows[rows["status"] == "ok"]
     for case, group in ok.groupby("case", sort=False):
-        # a case solved exactly (errors at round-off, e.g. a patch test) has no convergence to plot
-        relative = group.get(f"{NORMS[0]}_relative_error")
-        if relative is not None and (relative > 1e-10).sum() >= 2:
-            columns = ["adapter", "level", "h", *(f"{n}_error" for n in NORMS)]
-            plots["convergence"].append(_cached_plot(
-                cache, folder / f"convergence_{case}.png", _plot_convergence, case,
-                group[columns], convergence))
-        if "max_diff_vs_oracle" in group and group["max_diff_vs_oracle"].notna().any():
-            columns = ["adapter", "level", "max_diff_vs_oracle", "energy_diff_vs_oracle"]
-            plots["differences"].append(_cached_plot(cache, folder / f"differences_{case}.png",
-                                                     _plot_differences, case, group[columns]))
+        found = (drawn or {}).get(case)
+        for section, paths in (found if found is not None else case_plots(
+                case, group, convergence, folder, cache)).items():
+            plots[section] += paths
+    _use_agg()
     timed = [f"time_{phase}" for phase in PHASES if f"time_{phase}" in ok]
     plots["timings"].append(_cached_plot(cache, folder / "timings.png", _plot_timings,
                                          ok[["case", "adapter", "level", *timed]]))
     return plots
+
+
+def case_plots(case: str, group: pd.DataFrame, convergence: pd.DataFrame, folder: Path,
+               cache: ResultCache | None = None) -> dict[str, list[Path]]:
+    """The convergence and difference plots of one case from its rows with status "ok"
+    (and its convergence studies); {section: [paths]}. The plotted columns are taken as
+    floats, so a case's rows alone draw what the whole run's table draws."""
+    _use_agg()
+    plots: dict[str, list[Path]] = {"convergence": [], "differences": []}
+    # a case solved exactly (errors at round-off, e.g. a patch test) has no convergence to plot
+    relative = _floats(group, f"{NORMS[0]}_relative_error")
+    if relative is not None and (relative > 1e-10).sum() >= 2:
+        columns = ["adapter", "level", "h", *(f"{n}_error" for n in NORMS)]
+        plots["convergence"].append(_cached_plot(
+            cache, folder / f"convergence_{case}.png", _plot_convergence, case,
+            _numeric(group, columns), convergence))
+    differences = _floats(group, "max_diff_vs_oracle")
+    if differences is not None and differences.notna().any():
+        columns = ["adapter", "level", "max_diff_vs_oracle", "energy_diff_vs_oracle"]
+        plots["differences"].append(_cached_plot(cache, folder / f"differences_{case}.png",
+                                                 _plot_differences, case,
+                                                 _numeric(group, columns)))
+    return plots
+
+
+def _use_agg() -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+
+
+def _floats(frame: pd.DataFrame, column: str) -> pd.Series | None:
+    """``frame[column]`` as floats (None → NaN), or None when there is no such column."""
+    return frame[column].astype(float) if column in frame else None
+
+
+def _numeric(frame: pd.DataFrame, columns: list[str]) -> pd.DataFrame:
+    """``frame[columns]`` with the measured columns as floats (a column all None in one
+    case's rows is float NaN in the whole run's table: the same data either way)."""
+    return frame[columns].astype({c: float for c in columns if c not in ("adapter", "level")})
 
 
 def _cached_plot(cache: ResultCache | None, path: Path, draw, *data) -> Path:
@@ -191,4 +224,4 @@ def _plot_timings(ok: pd.DataFrame, path: Path) -> Path:
     return path
 
 
-__all__ = ["write_plots"]
+__all__ = ["case_plots", "write_plots"]
