@@ -278,6 +278,15 @@ def study_rotation(options: dict, folder: Path) -> StudyResult:
 ROTATION_RTOL = 1e-10
 
 
+def skipped_finding(findings: list, where: str, part: pd.DataFrame) -> bool:
+    """Adds a warning for an adapter that skipped every run (it claims the law but cannot
+    do it here: a limitation, not a disagreement, as in ``femcheck run``); True if so."""
+    if not (part["status"] == "skipped").all():
+        return False
+    findings.append(("warn", f"{where}: skipped: {part['reason'].iloc[0]}"))
+    return True
+
+
 def rotation_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     """Per dim × law × adapter: the linear energy against 2(λ+μ)(1 − cos θ)²V, the
     hyperelastic ones against the round-off bound; a failed solve is a failure. Every node
@@ -287,6 +296,8 @@ def rotation_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     findings = []
     for (dim, law, adapter), part in table.groupby(["dim", "law", "adapter"], sort=False):
         where = f"{dim}D {law} through {adapter}"
+        if skipped_finding(findings, where, part):
+            continue
         failed = part[part["status"] != "ok"]
         if not failed.empty:
             findings.append(("fail", f"{where}: the solve failed at "
@@ -317,12 +328,14 @@ def rotation_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
 
 
 def study_compression(options: dict, folder: Path) -> StudyResult:
-    from femcheck.stress.strong_compression import compression_study
+    from femcheck.stress.strong_compression import compression_study, force_control_study
 
     table = compression_study(**options)
+    forced = force_control_study(adapters=options.get("adapters"))
     return StudyResult("compression",
                        "StVK under strong compression against Neo-Hookean (uniaxial strain)",
-                       {"compression": table}, compression_findings(table),
+                       {"compression": table, "compression_force_control": forced},
+                       compression_findings(table) + force_control_findings(forced),
                        [plot_to_file(folder / "compression.png",
                                      lambda ax: draw_compression(ax, table))])
 
@@ -344,6 +357,8 @@ def compression_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     findings = []
     for (law, adapter), part in table.groupby(["law", "adapter"], sort=False):
         where = f"{law} through {adapter}"
+        if skipped_finding(findings, where, part):
+            continue
         if (part["status"] != "ok").any():
             findings.append(("fail", f"{where}: the solve failed: {part['reason'].iloc[0]}"))
             continue
@@ -404,6 +419,8 @@ def small_load_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     findings = []
     for (case, adapter), part in table.groupby(["case", "adapter"], sort=False):
         where = f"{case} ({part['law'].iloc[0]}) through {adapter}"
+        if skipped_finding(findings, where, part):
+            continue
         failed = part[part["status"] != "ok"]
         if not failed.empty:
             findings.append(("fail", f"{where}: the solve failed at load "
@@ -417,6 +434,28 @@ def small_load_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
                          f"to {part['relative_difference'].iloc[0]:.1e} of the displacement at "
                          f"loads {part['load_fraction'].iloc[-1]:g} → "
                          f"{part['load_fraction'].iloc[0]:g}"))
+    return findings
+
+
+def force_control_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
+    """compression2d past StVK's limit load: Neo-Hookean must be solved, StVK must not
+    return a (right-side-out) equilibrium the oracle does not have."""
+    findings = []
+    for row in table.itertuples():
+        where = f"compression2d at p = {row.pressure:g}, {row.law} through {row.adapter}"
+        if row.status == "skipped":
+            findings.append(("warn", f"{where}: skipped: {row.reason}"))
+        elif row.law == "neo_hookean":
+            findings.append(("ok" if row.status == "ok" else "fail",
+                             f"{where}: {'solved' if row.status == 'ok' else 'FAILED'} "
+                             f"(corner u_y {row.corner_uy:.4g}; ψ → ∞ as J → 0 keeps it right "
+                             f"side out){'' if row.status == 'ok' else ': ' + row.reason}"))
+        else:
+            findings.append(("warn" if row.status != "ok" else "fail",
+                             f"{where}: no equilibrium with every element right side out past "
+                             f"StVK's limit load — {row.reason[:300]}" if row.status != "ok"
+                             else f"{where}: returned an admitted equilibrium (corner u_y "
+                             f"{row.corner_uy:.4g}) where the oracle finds none"))
     return findings
 
 
