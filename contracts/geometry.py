@@ -37,8 +37,9 @@ def signed_measures(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
 def longest_edges(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """Longest edge length of every simplex."""
     longest = np.zeros(cells.shape[0])
+    vertices = [points[cells[:, k]] for k in range(cells.shape[1])]  # each gathered once
     for i, j in combinations(range(cells.shape[1]), 2):  # ≤ 6 edges per simplex
-        edge = points[cells[:, j]] - points[cells[:, i]]
+        edge = vertices[j] - vertices[i]
         np.maximum(longest, np.einsum("nd,nd->n", edge, edge), out=longest)
     return np.sqrt(longest)
 
