@@ -90,13 +90,14 @@ def facet_sides(cells: np.ndarray) -> np.ndarray:
     many swaps as their inversions; moving vertex k to the end takes d − k more.
     """
     n_vertices = cells.shape[1]
-    greater = cells[:, :, None] > cells[:, None, :]  # greater[c, i, j]: cell[i] > cell[j]
-    before = np.triu(np.ones((n_vertices, n_vertices), dtype=bool), 1)  # i < j
-    inversions = (greater & before).sum(axis=(1, 2))
+    # inverted[i, j] (i < j): cell[i] > cell[j], one comparison per vertex pair
+    inverted = {(i, j): (cells[:, i] > cells[:, j]).astype(np.int8)
+                for i, j in combinations(range(n_vertices), 2)}
+    inversions = sum(inverted.values())
     # inversions involving vertex k: a later vertex smaller than it, an earlier one larger
-    with_k = ((greater & before).sum(axis=2)
-              + (greater.transpose(0, 2, 1) & before.T).sum(axis=2))
-    moves = n_vertices - 1 - np.arange(n_vertices)
+    with_k = np.stack([sum(flag for pair, flag in inverted.items() if k in pair)
+                       for k in range(n_vertices)], axis=1)
+    moves = (n_vertices - 1 - np.arange(n_vertices)).astype(np.int8)
     return (inversions[:, None] - with_k + moves) % 2
 
 
