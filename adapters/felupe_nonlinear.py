@@ -28,12 +28,13 @@ import time
 import numpy as np
 
 from contracts.problem import Problem
-from contracts.solution import LoadStep, Solution, SolverInfo, failed, newton_order
+from contracts.solution import Solution, failed
 from contracts.solver_choice import NEWTON_RTOL
 from contracts.validation import constrained_dofs
 
 from .base import library_versions
-from .hyperelastic_result import stepped_solution
+from .hyperelastic_newton import newton_stopped
+from .hyperelastic_result import LoadStepRecord, inverted_element
 from .lame import lame_parameters, thickness
 
 #: P1 gradients are constant per cell, so ψ, P and the tangent are too: one point is exact
@@ -114,8 +115,7 @@ def solve_hyperelastic(problem: Problem, options: dict, name: str, mesh, region_
         return float(h * np.sum(density(F) * region.dV))
 
     start = time.perf_counter()
-    steps, states, reactions, total = [], [], [], 0
-    final_relative = 0.0
+    equilibria = LoadStepRecord()
     for load_factor in problem.load_steps or (1.0,):
         external = load_factor * f
         load.update(external.reshape(n, dim))
@@ -135,9 +135,7 @@ def solve_hyperelastic(problem: Problem, options: dict, name: str, mesh, region_
                 residuals.append(norm)
                 history["scale"] = scale
                 history["energies"].append(strain_energy(x) - float(external @ values))
-                stalled = (len(residuals) >= 3 and residuals[-2] <= 1e-8 * scale
-                           and norm > 0.5 * residuals[-2])
-                return bool(norm <= rtol * scale or scale == 0.0 or stalled)
+                return newton_stopped(residuals, scale, rtol)
 
             def check(dx, x, f, xtol, ftol, dof1=None, dof0=None, items=None):
                 success = record(x, f)
@@ -159,27 +157,14 @@ def solve_hyperelastic(problem: Problem, options: dict, name: str, mesh, region_
         J = np.linalg.det(field.extract(grad=True, add_identity=True)[0].transpose(2, 3, 0, 1))
         element = int(np.argmin(J.min(axis=0)))
         if not np.all(np.isfinite(J)) or J.min() <= 0.0:
-            return failed(name, problem.name, problem.level,
-                          f"element {element} inverted at load factor {load_factor:g} "
-                          f"(J = {J.min():.3e}) in the equilibrium found")
+            return inverted_element(name, problem, element, load_factor, J.min())
         u = field[0].values.ravel()
-        total += iterations
-        scale = history["scale"]
-        final_relative = history["residuals"][-1] / scale if scale else 0.0
-        reaction = np.zeros(n * dim)
-        reaction[D] = r[D]
-        states.append(u[dof_of_node].copy())
-        reactions.append(reaction[dof_of_node])
-        steps.append(LoadStep(
-            load_factor=float(load_factor), iterations=iterations,
-            strain_energy=strain_energy(field), external_work=float(external @ u),
-            residuals=history["residuals"], energies=history["energies"],
-            order=newton_order(history["residuals"], scale)))
+        equilibria.add(load_factor, u, r, D, dof_of_node, iterations, strain_energy(field),
+                       float(external @ u), history["residuals"], history["energies"],
+                       history["scale"])
     timings["solve"] = time.perf_counter() - start
 
-    solver = SolverInfo(name="felupe-newtonraphson+spsolve", iterations=total,
-                        residual=final_relative, converged=True, rtol=rtol)
     versions = library_versions("felupe", *(("tensortrax",) if law == "stvk" else ()),
                                 "numpy", "scipy")
-    return stepped_solution(name, problem, steps, states, reactions, solver, timings,
-                            versions, law)
+    return equilibria.solution(name, problem, "felupe-newtonraphson+spsolve", rtol,
+                               timings, versions, law)

@@ -15,18 +15,15 @@ potentials (adapters/getfem_nonlinear.py) under the shared Newton loop.
 from __future__ import annotations
 
 import re
-import time
 
 import numpy as np
 import scipy.sparse as sp
 
 from contracts.problem import Problem
 from contracts.solution import Solution, SolverInfo
-from contracts.solver_choice import NEWTON_RTOL
 
 from .assembled_system import (
     check_node_coordinates,
-    linear_system,
     load_vector,
     relative_residual,
     timed_solve,
@@ -194,10 +191,7 @@ class GetfemAdapter(FrameworkMatrices, Adapter):
 
     def solve(self, problem: Problem, options: dict) -> Solution:
         if problem.nonlinear:
-            start = time.perf_counter()
-            model = GetfemModel(problem)
-            return self.solve_hyperelastic(problem, options, model,
-                                           {"mesh": time.perf_counter() - start})
+            return self.solve_hyperelastic(problem, options)
         solver = self.choose_solver(options, problem.n_dofs, problem.dim)
         return timed_solve(self.name, problem, lambda: GetfemModel(problem),
                            lambda model: own_linear_system(problem, model.own_matrices(
@@ -208,30 +202,18 @@ class GetfemAdapter(FrameworkMatrices, Adapter):
                                int(options.get("maxiter", 20000))),
                            self.framework_versions)
 
-    def solve_hyperelastic(self, problem: Problem, options: dict, model: GetfemModel,
-                           timings: dict) -> Solution:
+    def solve_hyperelastic(self, problem: Problem, options: dict) -> Solution:
         """Newton on GetFEM's finite-strain potentials (adapters.getfem_nonlinear), same
         load steps and stopping rule as every code (adapters.hyperelastic_newton)."""
         from .getfem_nonlinear import hyperelastic_forms
-        from .hyperelastic_newton import newton_load_steps
+        from .hyperelastic_newton import timed_hyperelastic_solve
 
-        start = time.perf_counter()
-        f = model.load_vector()
-        # no K: the loads and Dirichlet data are all the Newton loop takes from it
-        system = linear_system(problem, sp.csr_matrix((len(f), len(f))), f, model.dof_of_node)
-        lam, mu = lame_parameters(problem.material, problem.dim)
-        # option "law" overrides the Problem's: it exists only for the negative tests
-        law = options.get("law", problem.material.law)
-        forms = hyperelastic_forms(problem, model.mesh, model.space, law, lam, mu,
-                                   thickness(problem.material, problem.dim), as_scipy)
-        timings["assembly"] = time.perf_counter() - start
-        start = time.perf_counter()
-        solution = newton_load_steps(problem, forms, system, law, self.name,
-                                     "newton+superlu", self.framework_versions(),
-                                     float(options.get("newton_rtol", NEWTON_RTOL)))
-        timings["solve"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        return timed_hyperelastic_solve(
+            self.name, problem, options, lambda: GetfemModel(problem),
+            lambda model: (model.load_vector(), model.dof_of_node),
+            lambda model, law: hyperelastic_forms(problem, model.mesh, model.space, law.law,
+                                                  law.lam, law.mu, law.h, as_scipy),
+            self.framework_versions)
 
     def own_matrices(self, problem: Problem, with_mass: bool) -> OwnMatrices:
         return GetfemModel(problem).own_matrices(None, with_mass)

@@ -21,14 +21,12 @@ from __future__ import annotations
 
 import functools
 import json
-import time
 
 import numpy as np
 import scipy.sparse as sp
 
 from contracts.problem import Problem, nodal_field
 from contracts.solution import Solution, SolverInfo
-from contracts.solver_choice import NEWTON_RTOL
 
 from .assembled_system import (
     LinearSystem,
@@ -38,7 +36,7 @@ from .assembled_system import (
     timed_solve,
 )
 from .base import Adapter, distribution_version, module_available
-from .lame import lame_parameters, thickness
+from .lame import thickness
 from .node_major import FrameworkMatrices, OwnMatrices
 from .quiet import captured_stdout
 
@@ -325,37 +323,29 @@ class KratosAdapter(FrameworkMatrices, Adapter):
         """Newton on Kratos' total Lagrangian elements and hyperelastic laws
         (adapters.kratos_nonlinear), same load steps and stopping rule as every code
         (adapters.hyperelastic_newton)."""
-        from .hyperelastic_newton import newton_load_steps
+        from .hyperelastic_newton import chosen_law, timed_hyperelastic_solve
         from .kratos_nonlinear import TOTAL_LAGRANGIAN, hyperelastic_forms, hyperelastic_law
 
         KM, _ = kratos()
-        timings, dim = {}, problem.dim
-        # option "law" overrides the Problem's: it exists only for the negative tests
-        law = options.get("law", problem.material.law)
-        start = time.perf_counter()
-        model = KM.Model()
-        part, condition_groups = model_part(model, problem, None, TOTAL_LAGRANGIAN[dim],
-                                            hyperelastic_law(law, dim))
-        system = KratosSystem(part, linear_solver("skyline-lu", 1e-10, 1, dim))
-        dof_of_node = dof_map(part, problem)
-        timings["mesh"] = time.perf_counter() - start
+        dim = problem.dim
+        model = KM.Model()  # owns the model part: kept alive through the solve
 
-        start = time.perf_counter()
-        f = load_vector(system, problem, condition_groups, dof_of_node)
-        # no K: the loads and Dirichlet data are all the Newton loop takes from it
-        loads = linear_system(problem, sp.csr_matrix((len(f), len(f))), f, dof_of_node)
-        lam, mu = lame_parameters(problem.material, dim)
-        forms = hyperelastic_forms(problem, system, dof_of_node, law, lam, mu,
-                                   thickness(problem.material, dim))
-        timings["assembly"] = time.perf_counter() - start
-        start = time.perf_counter()
-        solution = newton_load_steps(
-            problem, forms, loads, law, self.name, "newton+superlu",
-            {name: distribution_version(name) for name in self.distributions},
-            float(options.get("newton_rtol", NEWTON_RTOL)))
-        timings["solve"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        def build():
+            part, condition_groups = model_part(model, problem, None, TOTAL_LAGRANGIAN[dim],
+                                                hyperelastic_law(chosen_law(problem, options),
+                                                                 dim))
+            system = KratosSystem(part, linear_solver("skyline-lu", 1e-10, 1, dim))
+            return condition_groups, system, dof_map(part, problem)
+
+        def loads(parts):
+            condition_groups, system, dof_of_node = parts
+            return load_vector(system, problem, condition_groups, dof_of_node), dof_of_node
+
+        return timed_hyperelastic_solve(
+            self.name, problem, options, build, loads,
+            lambda parts, law: hyperelastic_forms(problem, parts[1], parts[2], law.law,
+                                                  law.lam, law.mu, law.h),
+            lambda: {name: distribution_version(name) for name in self.distributions})
 
     def own_matrices(self, problem: Problem, with_mass: bool) -> OwnMatrices:
         """K and f as ``solve`` builds them; M = ρ × Kratos' mass with DENSITY 1 (the density

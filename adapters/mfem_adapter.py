@@ -19,7 +19,6 @@ import scipy.sparse as sp
 
 from contracts.problem import Problem
 from contracts.solution import Solution, SolverInfo
-from contracts.solver_choice import NEWTON_RTOL
 
 from .assembled_system import (
     check_node_coordinates,
@@ -208,34 +207,16 @@ class MfemAdapter(FrameworkMatrices, Adapter):
         """Newton on MFEM's NonlinearForm with a Python hyperelastic integrator
         (adapters.mfem_nonlinear), same load steps and stopping rule as every code
         (adapters.hyperelastic_newton)."""
-        import time
-
-        from .assembled_system import linear_system
-        from .hyperelastic_newton import newton_load_steps
+        from .hyperelastic_newton import timed_hyperelastic_solve
         from .mfem_nonlinear import hyperelastic_forms
 
-        timings, start = {}, time.perf_counter()
-        model = MfemModel(problem)
-        timings["mesh"] = time.perf_counter() - start
-        start = time.perf_counter()
-        f = model.load_vector()
-        # no K: the loads and Dirichlet data are all the Newton loop takes from it
-        system = linear_system(problem, sp.csr_matrix((len(f), len(f))), f, model.dof_of_node)
-        lam, mu = lame_parameters(problem.material, problem.dim)
-        # option "law" overrides the Problem's: it exists only for the negative tests
-        law = options.get("law", problem.material.law)
-        forms = hyperelastic_forms(problem, model.space, law, lam, mu,
-                                   thickness(problem.material, problem.dim), as_scipy)
-        timings["assembly"] = time.perf_counter() - start
-        start = time.perf_counter()
-        solution = newton_load_steps(
-            problem, forms, system, law, self.name, "newton+superlu",
-            {"mfem": distribution_version("mfem"), "numpy": np.__version__,
-             "scipy": distribution_version("scipy")},
-            float(options.get("newton_rtol", NEWTON_RTOL)))
-        timings["solve"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        return timed_hyperelastic_solve(
+            self.name, problem, options, lambda: MfemModel(problem),
+            lambda model: (model.load_vector(), model.dof_of_node),
+            lambda model, law: hyperelastic_forms(problem, model.space, law.law, law.lam,
+                                                  law.mu, law.h, as_scipy),
+            lambda: {"mfem": distribution_version("mfem"), "numpy": np.__version__,
+                     "scipy": distribution_version("scipy")})
 
     def own_matrices(self, problem: Problem, with_mass: bool) -> OwnMatrices:
         return MfemModel(problem).own_matrices(None, with_mass)

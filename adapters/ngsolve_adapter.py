@@ -17,14 +17,11 @@ energy (adapters/ngsolve_nonlinear.py) under the shared Newton loop.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import scipy.sparse as sp
 
 from contracts.problem import Problem, nodal_field
 from contracts.solution import Solution, SolverInfo
-from contracts.solver_choice import NEWTON_RTOL
 
 from .assembled_system import (
     LinearSystem,
@@ -149,10 +146,7 @@ class NgsolveAdapter(FrameworkMatrices, Adapter):
             return regions, mesh, space, dof_map(problem, mesh, space)
 
         if problem.nonlinear:
-            start = time.perf_counter()
-            regions, mesh, space, dof_of_node = build()
-            return self.solve_hyperelastic(problem, options, mesh, space, regions, dof_of_node,
-                                           {"mesh": time.perf_counter() - start})
+            return self.solve_hyperelastic(problem, options, build)
         solver = self.choose_solver(options, problem.n_dofs, problem.dim)
         form = preconditioner = None  # NGSolve's own K and Jacobi, which its solvers take
 
@@ -188,36 +182,26 @@ class NgsolveAdapter(FrameworkMatrices, Adapter):
                            lambda: {"ngsolve": ngsolve.__version__,
                                     **{d: distribution_version(d) for d in ("numpy", "scipy")}})
 
-    def solve_hyperelastic(self, problem: Problem, options: dict, mesh, space,
-                           regions: dict[str, str], dof_of_node: np.ndarray,
-                           timings: dict) -> Solution:
+    def solve_hyperelastic(self, problem: Problem, options: dict, build) -> Solution:
         """Newton on NGSolve's symbolic energy (adapters.ngsolve_nonlinear), same load
-        steps and stopping rule as every code (adapters.hyperelastic_newton)."""
+        steps and stopping rule as every code (adapters.hyperelastic_newton); ``build()``
+        the linear path's (regions, mesh, space, dof_of_node)."""
         import ngsolve
 
-        from .hyperelastic_newton import newton_load_steps
+        from .hyperelastic_newton import timed_hyperelastic_solve
         from .ngsolve_nonlinear import hyperelastic_forms
 
-        start = time.perf_counter()
-        _, f = self.assemble(problem, mesh, space, regions, dof_of_node, None)
-        # no K: the loads and Dirichlet data are all the Newton loop takes from it
-        system = linear_system(problem, sp.csr_matrix((len(f), len(f))), f, dof_of_node)
-        check_free_dofs(space, system.constrained)
-        lam, mu = lame_parameters(problem.material, problem.dim)
-        # option "law" overrides the Problem's: it exists only for the negative tests
-        law = options.get("law", problem.material.law)
-        forms = hyperelastic_forms(problem, space, law, lam, mu,
-                                   thickness(problem.material, problem.dim))
-        timings["assembly"] = time.perf_counter() - start
-        start = time.perf_counter()
-        versions = {"ngsolve": ngsolve.__version__,
-                    **{d: distribution_version(d) for d in ("numpy", "scipy")}}
-        solution = newton_load_steps(problem, forms, system, law, self.name,
-                                     "newton+superlu", versions,
-                                     float(options.get("newton_rtol", NEWTON_RTOL)))
-        timings["solve"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        def loads(model):
+            regions, mesh, space, dof_of_node = model
+            return self.assemble(problem, mesh, space, regions, dof_of_node, None)[1], dof_of_node
+
+        return timed_hyperelastic_solve(
+            self.name, problem, options, build, loads,
+            lambda model, law: hyperelastic_forms(problem, model[2], law.law, law.lam, law.mu,
+                                                  law.h),
+            lambda: {"ngsolve": ngsolve.__version__,
+                     **{d: distribution_version(d) for d in ("numpy", "scipy")}},
+            check=lambda model, system: check_free_dofs(model[2], system.constrained))
 
     def assemble(self, problem: Problem, mesh, space, regions: dict[str, str],
                  dof_of_node: np.ndarray, plane: str | None):

@@ -23,12 +23,13 @@ import time
 import numpy as np
 
 from contracts.problem import Problem
-from contracts.solution import LoadStep, Solution, SolverInfo, failed, newton_order
+from contracts.solution import Solution, failed
 from contracts.solver_choice import NEWTON_RTOL
 from contracts.validation import constrained_dofs
 
 from .base import library_versions
-from .hyperelastic_result import stepped_solution
+from .hyperelastic_newton import newton_stopped
+from .hyperelastic_result import LoadStepRecord, inverted_element
 from .lame import lame_parameters, thickness
 
 #: P1 gradients are constant per cell, so ψ is too: degree 1 integrates it exactly
@@ -84,8 +85,8 @@ def solve_hyperelastic(problem: Problem, options: dict, name: str, model: dict,
 
     start = time.perf_counter()
     u = np.zeros(n * dim)
-    steps, states, reactions, total = [], [], [], 0
-    final_relative = 0.0
+    record = LoadStepRecord()
+    dof_of_node = np.arange(n * dim).reshape(n, dim)
     for load_factor in problem.load_steps or (1.0,):
         constrain = np.full(n * dim, np.nan)
         constrain[D] = load_factor * prescribed
@@ -93,10 +94,8 @@ def solve_hyperelastic(problem: Problem, options: dict, name: str, model: dict,
         with np.errstate(invalid="ignore", divide="ignore"):  # an inverted J: NaN, caught
             f_int, J = state_of({"u": u})
         if law == "neo_hookean" and not J.min() > 0.0:
-            return failed(name, problem.name, problem.level,
-                          f"element {int(np.argmin(J))} inverted at load factor "
-                          f"{load_factor:g} (J = {J.min():.3e}) by the step's prescribed "
-                          f"displacements")
+            return inverted_element(name, problem, int(np.argmin(J)), load_factor, J.min(),
+                                    "by the step's prescribed displacements")
         external = load_factor * f
         # ‖f_int‖ at the step's start stands in for the iterate's (evaluating it costs
         # as much as a Newton iteration); the final scale below uses the converged one
@@ -110,9 +109,7 @@ def solve_hyperelastic(problem: Problem, options: dict, name: str, model: dict,
                 scale = max(scale, float(norm)) if not residuals else scale
                 residuals.append(float(norm))
                 energies.append(float(strain_energy_of({"u": u})) - float(external @ u))
-                stalled = (iteration >= 2 and residuals[-2] <= 1e-8 * scale
-                           and norm > 0.5 * residuals[-2])
-                if norm <= rtol * scale or scale == 0.0 or stalled:
+                if newton_stopped(residuals, scale, rtol):
                     break
                 if iteration == MAX_ITERATIONS or not np.isfinite(norm):
                     return failed(name, problem.name, problem.level,
@@ -121,23 +118,12 @@ def solve_hyperelastic(problem: Problem, options: dict, name: str, model: dict,
                                   f"(residual {norm:.3e})")
             f_int, J = state_of({"u": u})
         if not np.all(np.isfinite(J)) or J.min() <= 0.0:
-            return failed(name, problem.name, problem.level,
-                          f"element {int(np.argmin(J))} inverted at load factor "
-                          f"{load_factor:g} (J = {J.min():.3e}) in the equilibrium found")
+            return inverted_element(name, problem, int(np.argmin(J)), load_factor, J.min())
         scale = max(scale, float(np.linalg.norm(f_int)))
-        total += iteration
-        final_relative = residuals[-1] / scale if scale else 0.0
-        reaction = np.zeros(n * dim)
-        reaction[D] = (f_int - external)[D]
-        states.append(u.reshape(n, dim).copy())
-        reactions.append(reaction.reshape(n, dim))
-        steps.append(LoadStep(
-            load_factor=float(load_factor), iterations=iteration,
-            strain_energy=energies[-1] + float(external @ u), external_work=float(external @ u),
-            residuals=residuals, energies=energies, order=newton_order(residuals, scale)))
+        record.add(load_factor, u, f_int - external, D, dof_of_node, iteration,
+                   energies[-1] + float(external @ u), float(external @ u), residuals,
+                   energies, scale)
     timings["solve"] = time.perf_counter() - start
 
-    solver = SolverInfo(name="nutils-newton+direct", iterations=total,
-                        residual=final_relative, converged=True, rtol=rtol)
-    return stepped_solution(name, problem, steps, states, reactions, solver, timings,
-                            library_versions("nutils", "numpy"), law)
+    return record.solution(name, problem, "nutils-newton+direct", rtol, timings,
+                           library_versions("nutils", "numpy"), law)

@@ -16,7 +16,6 @@ Newton loop.
 from __future__ import annotations
 
 import functools
-import time
 
 import numpy as np
 import scipy.sparse as sp
@@ -24,11 +23,9 @@ import scipy.sparse as sp
 from contracts.problem import Problem
 from contracts.rigid_modes import rigid_body_modes
 from contracts.solution import Solution, SolverInfo
-from contracts.solver_choice import NEWTON_RTOL
 
 from .assembled_system import (
     check_node_coordinates,
-    linear_system,
     load_vector,
     relative_residual,
     timed_solve,
@@ -218,29 +215,15 @@ class SfepyAdapter(FrameworkMatrices, Adapter):
     def solve_hyperelastic(self, problem: Problem, options: dict) -> Solution:
         """Newton on our laws as SfePy TL terms (adapters.sfepy_nonlinear), same load
         steps and stopping rule as every code (adapters.hyperelastic_newton)."""
-        from .hyperelastic_newton import newton_load_steps
+        from .hyperelastic_newton import timed_hyperelastic_solve
         from .sfepy_nonlinear import hyperelastic_forms
 
-        start = time.perf_counter()
-        model = SfepyModel(problem)
-        timings = {"mesh": time.perf_counter() - start}
-        start = time.perf_counter()
-        f = model.loads()
-        # no K: the loads and Dirichlet data are all the Newton loop takes from it
-        system = linear_system(problem, sp.csr_matrix((len(f), len(f))), f, model.dof_of_node)
-        lam, mu = lame_parameters(problem.material, problem.dim)
-        # option "law" overrides the Problem's: it exists only for the negative tests
-        law = options.get("law", problem.material.law)
-        forms = hyperelastic_forms(model, sfepy(), law, lam, mu,
-                                   thickness(problem.material, problem.dim))
-        timings["assembly"] = time.perf_counter() - start
-        start = time.perf_counter()
-        solution = newton_load_steps(problem, forms, system, law, self.name,
-                                     "newton+superlu(sfepy-tl)", self.framework_versions(),
-                                     float(options.get("newton_rtol", NEWTON_RTOL)))
-        timings["solve"] = time.perf_counter() - start
-        solution.timings = timings
-        return solution
+        return timed_hyperelastic_solve(
+            self.name, problem, options, lambda: SfepyModel(problem),
+            lambda model: (model.loads(), model.dof_of_node),
+            lambda model, law: hyperelastic_forms(model, sfepy(), law.law, law.lam, law.mu,
+                                                  law.h),
+            self.framework_versions, solver_name="newton+superlu(sfepy-tl)")
 
     def own_matrices(self, problem: Problem, with_mass: bool) -> OwnMatrices:
         return SfepyModel(problem).own_matrices(None, with_mass)

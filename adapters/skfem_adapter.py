@@ -9,8 +9,6 @@ exactly (quadrature order 2 for the P1×P1 products); Dirichlet values are impos
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -172,14 +170,9 @@ class SkfemAdapter(Adapter):
         if problem.nonlinear:  # Newton's method (adapters.skfem_nonlinear)
             from .skfem_nonlinear import solve_hyperelastic
 
-            start = time.perf_counter()
-            mesh = skfem_mesh(problem)
-            timings = {"mesh": time.perf_counter() - start}
-            solution = solve_hyperelastic(problem, options, self.name, mesh,
-                                          vector_element(problem.dim),
-                                          assemble(problem, mesh=mesh))
-            solution.timings = {**timings, **solution.timings}
-            return solution
+            return solve_hyperelastic(problem, options, self.name, lambda: skfem_mesh(problem),
+                                      vector_element(problem.dim),
+                                      lambda mesh: assemble(problem, mesh=mesh))
 
         solver = self.choose_solver(options, problem.n_dofs, problem.dim)
 

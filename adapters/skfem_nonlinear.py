@@ -11,17 +11,16 @@ adapters/hyperelastic_newton.py.
 
 from __future__ import annotations
 
-import time
+from typing import Callable
 
 import numpy as np
 
 from contracts.problem import Problem
 from contracts.solution import Solution
-from contracts.solver_choice import NEWTON_RTOL
 
+from .assembled_system import LinearSystem
 from .base import library_versions
-from .hyperelastic_newton import HyperelasticForms, newton_load_steps
-from .lame import lame_parameters, thickness
+from .hyperelastic_newton import HyperelasticForms, LawParameters, timed_hyperelastic_solve
 
 #: P1 gradients are constant per cell, so ψ, P and dP are too: one point integrates them
 #: exactly (the loads, P1 × P1, keep the linear adapter's order 2)
@@ -92,31 +91,31 @@ def _laws(lam: float, mu: float, h: float, dim: int):
     return forms
 
 
-def solve_hyperelastic(problem: Problem, options: dict, name: str, mesh, element,
-                       system) -> Solution:
-    """Newton (adapters.hyperelastic_newton) at each of the Problem's load steps on
-    ``mesh`` with the P1 vector ``element``; ``system`` is the adapter's assembled loads and
-    Dirichlet data (skfem dof order)."""
+def solve_hyperelastic(problem: Problem, options: dict, name: str,
+                       build: Callable[[], object], element,
+                       assemble: Callable[[object], LinearSystem]) -> Solution:
+    """Newton (adapters.hyperelastic_newton) at each of the Problem's load steps on the
+    mesh ``build()`` makes, with the P1 vector ``element``; ``assemble(mesh)`` is the
+    adapter's assembled loads and Dirichlet data (skfem dof order)."""
     import skfem
 
-    dim = problem.dim
-    start = time.perf_counter()
-    basis = skfem.Basis(mesh, element, intorder=HYPERELASTIC_QUADRATURE_ORDER)
-    # options "law" and "plane" override the Problem's: they exist only for the negative
-    # tests (a code that solves another energy, or in the other plane mode, must be caught)
-    lam, mu = lame_parameters(problem.material, dim, options.get("plane"))
-    law = options.get("law", problem.material.law)
-    energy_form, residual_form, tangent_form, state = _laws(
-        lam, mu, thickness(problem.material, dim), dim)[law]
-    forms = HyperelasticForms(
-        internal_force=lambda u: skfem.asm(residual_form, basis, u=basis.interpolate(u)),
-        tangent=lambda u: skfem.asm(tangent_form, basis, **state(basis.interpolate(u).grad)),
-        strain_energy=lambda u: float(skfem.asm(energy_form, basis, u=basis.interpolate(u))))
-    assembly = time.perf_counter() - start
+    def forms(mesh, law: LawParameters) -> HyperelasticForms:
+        basis = skfem.Basis(mesh, element, intorder=HYPERELASTIC_QUADRATURE_ORDER)
+        energy_form, residual_form, tangent_form, state = _laws(
+            law.lam, law.mu, law.h, problem.dim)[law.law]
+        return HyperelasticForms(
+            internal_force=lambda u: skfem.asm(residual_form, basis, u=basis.interpolate(u)),
+            tangent=lambda u: skfem.asm(tangent_form, basis,
+                                        **state(basis.interpolate(u).grad)),
+            strain_energy=lambda u: float(skfem.asm(energy_form, basis,
+                                                    u=basis.interpolate(u))))
 
-    start = time.perf_counter()
-    solution = newton_load_steps(problem, forms, system, law, name, "newton+superlu",
-                                 library_versions("skfem", "numpy", "scipy"),
-                                 float(options.get("newton_rtol", NEWTON_RTOL)))
-    solution.timings = {"assembly": assembly, "solve": time.perf_counter() - start}
-    return solution
+    def loads(mesh):
+        system = assemble(mesh)
+        return system.f, system.dof_of_node
+
+    # option "plane" overrides the Problem's 2D mode, like "law" (timed_hyperelastic_solve):
+    # only for the negative tests (a code in the other plane mode must be caught)
+    return timed_hyperelastic_solve(name, problem, options, build, loads, forms,
+                                    lambda: library_versions("skfem", "numpy", "scipy"),
+                                    plane=options.get("plane"))
