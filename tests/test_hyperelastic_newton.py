@@ -1,15 +1,24 @@
 """The shared Newton loop (adapters/hyperelastic_newton.py) on the oracle's own hyperelastic
 body as the "framework": it reaches the oracle's equilibrium at every load step, and a
 framework that returns NaN or a wrong tangent is a failed Solution naming the load factor,
-never a result."""
+never a result; ``timed_hyperelastic_solve`` gives the loop's own result with its phases
+timed, and the stopping rule every code shares stops where it says."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hyperelastic_contract import problem_and_oracle
 
 from adapters.assembled_system import linear_system
-from adapters.hyperelastic_newton import MAX_ITERATIONS, HyperelasticForms, newton_load_steps
+from adapters.hyperelastic_newton import (
+    MAX_ITERATIONS,
+    HyperelasticForms,
+    newton_load_steps,
+    newton_stopped,
+    timed_hyperelastic_solve,
+)
+from adapters.lame import lame_parameters
 from femcheck.nonlinear_steps import step_comparison
 from reference.loads import external_force
 from reference.nonlinear import hyperelastic_body
@@ -58,3 +67,63 @@ def test_a_wrong_tangent_does_not_converge_and_says_so():
     assert solution.status == "failed"
     assert f"did not converge at load factor 0.25 in {MAX_ITERATIONS} iterations" \
         in solution.reason
+
+
+def timed(key: str, options: dict | None = None, plane: str | None = None, **spoilt):
+    """timed_hyperelastic_solve with the oracle's body as the framework's forms; also
+    returns the LawParameters the forms were given."""
+    problem, _ = problem_and_oracle(key)
+    given = []
+
+    def forms(model, parameters):
+        given.append(parameters)
+        return oracle_forms(problem, **spoilt)
+
+    n = problem.mesh.n_nodes * problem.dim
+    solution = timed_hyperelastic_solve(
+        "timed", problem, options or {}, lambda: "model",
+        lambda model: (external_force(problem), np.arange(n).reshape(-1, problem.dim)),
+        forms, lambda: {"oracle": "1"}, solver_name="newton", plane=plane)
+    return problem, solution, given[0]
+
+
+def test_the_timed_solve_is_the_loops_result_with_its_phases_timed():
+    problem, solution, parameters = timed("compression2d")
+    _, _, looped_solution = looped("compression2d")
+    assert solution.status == "ok", solution.reason
+    # the same loop on the same forms: bit for bit
+    np.testing.assert_array_equal(solution.step_displacements,
+                                  looped_solution.step_displacements)
+    assert [step.iterations for step in solution.steps] == \
+        [step.iterations for step in looped_solution.steps]
+    assert set(solution.timings) == {"mesh", "assembly", "solve"}
+    assert all(seconds >= 0.0 for seconds in solution.timings.values())
+    assert solution.versions == {"oracle": "1"} and solution.extra["law"] == "neo_hookean"
+    lam, mu = lame_parameters(problem.material, problem.dim)
+    assert (parameters.law, parameters.lam, parameters.mu) == (problem.material.law, lam, mu)
+
+
+def test_the_law_and_plane_overrides_reach_the_forms():
+    problem, _, parameters = timed("compression2d", {"law": "stvk"}, plane="stress")
+    assert parameters.law == "stvk"
+    assert parameters.lam == lame_parameters(problem.material, problem.dim, "stress")[0]
+    assert parameters.lam != lame_parameters(problem.material, problem.dim)[0]
+
+
+def test_a_failed_timed_solve_names_the_load_factor_and_keeps_its_timings():
+    _, solution, _ = timed("compression2d", tangent_scale=100.0)
+    assert solution.status == "failed"
+    assert "did not converge at load factor 0.25" in solution.reason
+    assert set(solution.timings) == {"mesh", "assembly", "solve"}
+
+
+@pytest.mark.parametrize("residuals, rtol, stopped", [
+    ([1.0, 1e-3, 1e-9], 1e-8, True),  # below rtol · scale
+    ([1.0, 1e-3, 1e-7], 1e-8, False),  # still above: Newton goes on
+    ([1.0, 1e-9, 0.9e-9], 1e-10, True),  # stalled at round-off: below 1e-8 · scale, not halving
+    ([1.0, 1e-9, 0.4e-9], 1e-10, False),  # still halving: not a stall
+    ([1e-9, 0.9e-9], 1e-10, False),  # a stall needs three residuals
+])
+def test_the_shared_stopping_rule(residuals, rtol, stopped):
+    """At scale 1: converged below rtol, or stalled below 1e-8 without halving."""
+    assert newton_stopped(residuals, scale=1.0, rtol=rtol) is stopped
