@@ -89,7 +89,18 @@ def newton_load_steps(problem: Problem, forms: HyperelasticForms, system: Linear
                                     "by the step's prescribed displacements")
         residuals, energies, first = [], [], None
         for iteration in range(MAX_ITERATIONS + 1):
-            internal = np.asarray(forms.internal_force(u), dtype=float)
+            try:
+                internal = np.asarray(forms.internal_force(u), dtype=float)
+            except (ValueError, ArithmeticError) as error:
+                # a framework's own error on an iterate (SfePy's TL terms: "ccore error")
+                # is named by what caused it when an element is turned inside out
+                J, cell = min_jacobian(problem, u[nodal])
+                if J > 0.0:
+                    raise
+                return inverted_element(name, problem, cell, load_factor, J,
+                                        f"at Newton iteration {iteration}, where the "
+                                        f"framework's force failed ({type(error).__name__}: "
+                                        f"{str(error)[:120]})")
             r = internal - load_factor * f
             norm = float(np.linalg.norm(r[free]))
             first = norm if first is None else first

@@ -10,10 +10,12 @@ import numpy as np
 import pytest
 from hyperelastic_contract import problem_and_oracle
 
+import cases
 from adapters.assembled_system import linear_system
 from adapters.hyperelastic_newton import (
     MAX_ITERATIONS,
     HyperelasticForms,
+    min_jacobian,
     newton_load_steps,
     newton_stopped,
     timed_hyperelastic_solve,
@@ -127,3 +129,39 @@ def test_a_failed_timed_solve_names_the_load_factor_and_keeps_its_timings():
 def test_the_shared_stopping_rule(residuals, rtol, stopped):
     """At scale 1: converged below rtol, or stalled below 1e-8 without halving."""
     assert newton_stopped(residuals, scale=1.0, rtol=rtol) is stopped
+
+
+def forms_that_fail_when_inverted(problem, error: Exception, only_if_inverted: bool = True):
+    """The oracle's forms, but the force raises ``error`` (as SfePy's TL terms raise
+    "ccore error") on an iterate with an element inside out, or always."""
+    base = oracle_forms(problem)
+
+    def force(u):
+        J, _ = min_jacobian(problem, u.reshape(-1, problem.dim))
+        if J <= 0.0 or not only_if_inverted:
+            raise error
+        return base.internal_force(u)
+
+    return HyperelasticForms(internal_force=force, tangent=base.tangent,
+                             strain_energy=base.strain_energy)
+
+
+def test_a_frameworks_error_on_an_inverted_iterate_is_named_as_the_inversion():
+    # StVK past its limit load (compression2d, p = 3): the oracle fails at load factor 0.75
+    problem = cases.build("compression2d", 0, law="stvk", p=3.0)
+    forms = forms_that_fail_when_inverted(problem, ValueError("ccore error (see above)"))
+    solution = newton_load_steps(problem, forms,
+                                 node_major_system(problem, external_force(problem)),
+                                 "stvk", "loop", "newton", {})
+    assert solution.status == "failed"
+    assert "inverted at load factor 0.75" in solution.reason
+    assert "framework's force failed (ValueError: ccore error" in solution.reason
+
+
+def test_a_frameworks_error_on_a_sound_iterate_is_not_blamed_on_an_inversion():
+    problem, _ = problem_and_oracle("compression2d")
+    forms = forms_that_fail_when_inverted(problem, ValueError("something else"),
+                                          only_if_inverted=False)
+    with pytest.raises(ValueError, match="something else"):
+        newton_load_steps(problem, forms, node_major_system(problem, external_force(problem)),
+                          "neo_hookean", "loop", "newton", {})
