@@ -174,11 +174,15 @@ def _exact_samples(problem: Problem) -> list:
     return samples + [file_sha256(file) if file else "no source" for file in files]
 
 
-def norms_key(solution_key: str, problem: Problem, displacement: np.ndarray) -> str:
-    """The key of the error norms of ``displacement`` against the Problem's exact solution."""
+def norms_key(solution_key: str, problem: Problem, displacement: np.ndarray,
+              oracle_displacement: np.ndarray | None = None) -> str:
+    """The key of the error norms of ``displacement`` against the Problem's exact solution
+    (and the oracle's displacement, from whose error a framework's norms may be derived)."""
+    oracle = (np.zeros(0) if oracle_displacement is None
+              else np.asarray(oracle_displacement, dtype=float))
     return content_digest({
         "solution": solution_key, "problem": problem_digest(problem),
-        "displacement": np.asarray(displacement, dtype=float),
+        "displacement": np.asarray(displacement, dtype=float), "oracle": oracle,
         "exact": _exact_samples(problem), "code": source_files_digest(_NORM_SOURCES),
     })[:32]
 

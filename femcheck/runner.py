@@ -362,17 +362,18 @@ def analyse_run(run: CaseLevel, cache: ResultCache | None = None) -> list[Result
     """One row per adapter: status, differences to the oracle, errors to the exact solution.
 
     Error norms are read from the cache when stored under the same ``norms_key`` (the
-    solution key, the displacement, the exact solution and the norm code) and intact.
+    solution key, the displacement, the oracle's, the exact solution and the norm code) and intact.
     """
     from femcheck.compare import compare_solutions
-    from femcheck.norms_by_difference import DifferenceNorms
     from femcheck.probe_values import exact_probe_value, probe_value
 
     problem = run.problem
     oracle = run.solutions.get(ORACLE)
     rows = []
-    samples = None  # the exact solution at the quadrature points, shared by every adapter
-    nearby = None  # the oracle's error moments: a framework's norms from its difference
+    # made on the first cache miss, shared by every adapter: the exact solution at the
+    # quadrature points, and the oracle's error moments (a framework's norms from its
+    # difference to the oracle)
+    shared: dict = {}
     for name, solution in run.solutions.items():
         row = _base_row(run, name, solution)
         rows.append(row)
@@ -402,12 +403,7 @@ def analyse_run(run: CaseLevel, cache: ResultCache | None = None) -> list[Result
         if solution.reactions is not None:
             row.equilibrium = equilibrium_residual(problem, solution.reactions)
         if problem.exact is not None:
-            from reference.errors import ExactSamples
-
-            samples = samples or ExactSamples(problem)  # evaluated once, for every adapter
-            if nearby is None and oracle is not None and oracle.ok:
-                nearby = DifferenceNorms(problem, oracle.displacement, samples)
-            row.errors = _error_norms(problem, u, solution, cache, samples, nearby,
+            row.errors = _error_norms(problem, u, solution, cache, oracle, shared,
                                       name == ORACLE)
         for probe_name, probe in problem.probes.items():  # u, ε or σ at nodes or points
             row.probes[probe_name] = ProbeValue(probe_value(problem, probe, u),
@@ -416,21 +412,32 @@ def analyse_run(run: CaseLevel, cache: ResultCache | None = None) -> list[Result
 
 
 def _error_norms(problem: Problem, u: np.ndarray, solution: Solution,
-                 cache: ResultCache | None, samples=None, nearby=None,
+                 cache: ResultCache | None, oracle: Solution | None, shared: dict,
                  is_oracle: bool = False) -> dict[str, NormError]:
-    """The displacement's error in each norm (``reference.errors``), cached by ``norms_key``;
-    ``samples``: the Problem's ``reference.errors.ExactSamples``, shared by its adapters;
-    ``nearby``: the oracle's ``DifferenceNorms`` (femcheck.norms_by_difference): the oracle's
-    own norms, and a framework's from its difference to the oracle when that is accurate."""
-    from reference.errors import error_norms
+    """The displacement's error in each norm, cached by ``norms_key`` (which also holds the
+    oracle's displacement: a framework's norms may come from its difference to it). On a
+    miss: the oracle's own norms and a framework's from ``femcheck.norms_by_difference``
+    when that is accurate, else ``reference.errors``' quadrature; ``shared`` holds the
+    Problem's ``ExactSamples`` and the oracle's ``DifferenceNorms`` for every adapter."""
+    from femcheck.norms_by_difference import DifferenceNorms
+    from reference.errors import ExactSamples, error_norms
 
+    oracle_u = oracle.displacement if oracle is not None and oracle.ok else None
     cached = cache is not None and cache.enabled
-    key = norms_key(solution.extra.get("cache_key", ""), problem, u) if cached else ""
+    key = (norms_key(solution.extra.get("cache_key", ""), problem, u, oracle_u)
+           if cached else "")
     norms = cache.get_derived(key, "error_norms") if cached else None
-    if norms is None and nearby is not None:
-        norms = nearby.oracle_norms() if is_oracle else nearby.error_norms(u)
     if norms is None:
-        norms = error_norms(problem, u, samples=samples)
+        if "samples" not in shared:
+            shared["samples"] = ExactSamples(problem)
+        if "nearby" not in shared:
+            shared["nearby"] = (None if oracle_u is None else
+                                DifferenceNorms(problem, oracle_u, shared["samples"]))
+        nearby = shared["nearby"]
+        if nearby is not None:
+            norms = nearby.oracle_norms() if is_oracle else nearby.error_norms(u)
+        if norms is None:
+            norms = error_norms(problem, u, samples=shared["samples"])
         if cached:
             cache.put_derived(key, "error_norms", {k: float(v) for k, v in norms.items()})
     errors = {}

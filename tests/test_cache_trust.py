@@ -298,3 +298,17 @@ def test_the_child_lists_project_and_user_modules_but_no_installed_package(tmp_p
     cache_source = Path(imported_sources.__code__.co_filename).resolve()  # femcheck/cache.py
     assert str(cache_source) in manifest
     assert not [path for path in manifest if "site-packages" in path or "/numpy/" in path]
+
+
+def test_the_norms_key_covers_the_oracles_displacement():
+    """A framework's norms may be derived from its difference to the oracle
+    (femcheck.norms_by_difference): another oracle displacement is another key."""
+    import cases
+    from femcheck.cache import norms_key
+
+    problem = cases.build("manufactured2d", 0)
+    u = np.zeros((problem.mesh.n_nodes, problem.dim))
+    oracle = np.ones_like(u)
+    assert norms_key("k", problem, u, oracle) == norms_key("k", problem, u, oracle.copy())
+    assert norms_key("k", problem, u, oracle) != norms_key("k", problem, u, 2.0 * oracle)
+    assert norms_key("k", problem, u, oracle) != norms_key("k", problem, u)
