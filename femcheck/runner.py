@@ -231,6 +231,10 @@ def solve_all(
         progress(f"{label} · {name}: {solution.status}{cached} {solution.reason[:100]}".rstrip())
 
     runs: list[CaseLevel] = []
+    # each adapter's framework versions, part of every cache key: read once per run (a
+    # getfem or sfepy lookup is one dpkg-query per Debian package), a run being one
+    # snapshot of what is installed
+    versions: dict[str, dict[str, str]] = {}
     pending: set = set()
     executor = ThreadPoolExecutor(max_workers=selection.jobs, thread_name_prefix="femcheck-solve")
 
@@ -267,7 +271,7 @@ def solve_all(
             run = CaseLevel(case, level, problem, {name: None for name in selection.adapters})
             runs.append(run)
             for name in selection.adapters:
-                found = _look_up(name, problem, selection, cache, get_adapter)
+                found = _look_up(name, problem, selection, cache, get_adapter, versions)
                 if isinstance(found, Solution):
                     run.solutions[name] = found
                     report(label, name, found)
@@ -312,8 +316,10 @@ class _Miss:
     n_ranks: int
 
 
-def _look_up(name, problem, selection, cache, get_adapter) -> Solution | _Miss:
-    """A skip, a failure to ask the adapter, or the cached Solution; else a _Miss."""
+def _look_up(name, problem, selection, cache, get_adapter, versions: dict
+             ) -> Solution | _Miss:
+    """A skip, a failure to ask the adapter, or the cached Solution; else a _Miss.
+    ``versions``: the run's framework versions per adapter, filled on first use."""
     from adapters.isolation import AdapterCallFailed
     from adapters.skips import skip_reason
 
@@ -325,7 +331,9 @@ def _look_up(name, problem, selection, cache, get_adapter) -> Solution | _Miss:
             return failed(name, case, level, skip, status="skipped")
         n_ranks = selection.n_ranks if "mpi" in adapter.capabilities else 1
         options = selection.options.get(name, {})
-        key = solve_key(name, problem, options, n_ranks, adapter.framework_versions())
+        if name not in versions:
+            versions[name] = adapter.framework_versions()
+        key = solve_key(name, problem, options, n_ranks, versions[name])
         hit = cache.get(key, problem)
         # an entry that fails admission is a miss
         if hit is not None and admit(hit, problem, name).ok:

@@ -312,3 +312,23 @@ def test_the_norms_key_covers_the_oracles_displacement():
     assert norms_key("k", problem, u, oracle) == norms_key("k", problem, u, oracle.copy())
     assert norms_key("k", problem, u, oracle) != norms_key("k", problem, u, 2.0 * oracle)
     assert norms_key("k", problem, u, oracle) != norms_key("k", problem, u)
+
+
+def test_framework_versions_are_read_once_per_run_and_anew_by_the_next(tmp_path, monkeypatch):
+    """Part of every cache key, but one dpkg-query per Debian package: read once per run
+    (a run is one snapshot of what is installed), and again by the next run."""
+    from adapters.skfem_adapter import SkfemAdapter
+
+    calls = []
+    real = SkfemAdapter.framework_versions
+
+    def counted(self):
+        calls.append(1)
+        return real(self)
+
+    monkeypatch.setattr(SkfemAdapter, "framework_versions", counted)
+    run = dict(cases=["square"], levels=[0, 1, 2], adapters=["reference", "skfem"])
+    _run(tmp_path, **run)
+    assert len(calls) == 1  # three case levels, one reading
+    _run(tmp_path, **run)
+    assert len(calls) == 2
