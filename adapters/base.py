@@ -33,6 +33,16 @@ if TYPE_CHECKING:  # imported when used: a worker that solves statics never load
 #: option "solver" values every adapter understands; specific solver names are also accepted.
 GENERIC_SOLVERS = ("auto", "direct", "iterative")
 
+#: the capabilities (``Problem.needs()``) every framework adapter here has: P1 elasticity
+#: in 2D (plane strain and plane stress) and 3D, tractions, body forces, point loads and
+#: non-zero Dirichlet values
+LINEAR_ELASTICITY = frozenset({
+    "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force", "point_load",
+    "nonzero_dirichlet",
+})
+#: the finite-strain laws of FORMULATION §6
+HYPERELASTIC_LAWS = frozenset({"stvk", "neo_hookean"})
+
 
 class Adapter(ABC):
     """A framework that solves femcheck Problems."""

@@ -29,7 +29,13 @@ from .assembled_system import (
     linear_system,
     timed_solve,
 )
-from .base import Adapter, distribution_version, module_available
+from .base import (
+    HYPERELASTIC_LAWS,
+    LINEAR_ELASTICITY,
+    Adapter,
+    distribution_version,
+    module_available,
+)
 from .lame import thickness
 from .node_major import FrameworkMatrices, OwnMatrices
 from .skfem_adapter import node_blocks, solve_cg_amg, solve_direct
@@ -158,11 +164,8 @@ class FelupeAdapter(FrameworkMatrices, Adapter):
     direct_solvers = ("superlu(felupe-K)",)
     iterative_solvers = ("cg+pyamg-sa(felupe-K)",)
     distributions = ("felupe", "tensortrax", "numpy", "scipy", "pyamg")
-    capabilities = frozenset({
-        "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
-        *iterative_solvers,
-    })
+    capabilities = LINEAR_ELASTICITY | HYPERELASTIC_LAWS | {*direct_solvers,
+                                                          *iterative_solvers}
 
     def available(self) -> tuple[bool, str]:
         ok, reason = module_available("felupe", "FElupe")

@@ -28,7 +28,7 @@ from .assembled_system import (
     relative_residual,
     timed_solve,
 )
-from .base import Adapter, module_available
+from .base import HYPERELASTIC_LAWS, LINEAR_ELASTICITY, Adapter, module_available
 from .lame import lame_parameters, thickness
 from .mesh_maps import locate_facets
 from .node_major import FrameworkMatrices, OwnMatrices, own_linear_system
@@ -180,11 +180,8 @@ class GetfemAdapter(FrameworkMatrices, Adapter):
     iterative_solvers = ("cg+ildlt",)
     distributions = ("numpy", "scipy")
     debian_packages = DEBIAN_PACKAGES  # python3-getfem has no pip metadata
-    capabilities = frozenset({
-        "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
-        *iterative_solvers,
-    })
+    capabilities = LINEAR_ELASTICITY | HYPERELASTIC_LAWS | {*direct_solvers,
+                                                          *iterative_solvers}
 
     def available(self) -> tuple[bool, str]:
         return module_available("getfem", "GetFEM (Debian python3-getfem)")

@@ -35,7 +35,13 @@ from .assembled_system import (
     relative_residual,
     timed_solve,
 )
-from .base import Adapter, distribution_version, module_available
+from .base import (
+    HYPERELASTIC_LAWS,
+    LINEAR_ELASTICITY,
+    Adapter,
+    distribution_version,
+    module_available,
+)
 from .lame import thickness
 from .node_major import FrameworkMatrices, OwnMatrices
 from .quiet import captured_stdout
@@ -270,10 +276,7 @@ class KratosAdapter(FrameworkMatrices, Adapter):
     distributions = ("KratosMultiphysics", "KratosStructuralMechanicsApplication",
                      "KratosLinearSolversApplication", "KratosConstitutiveLawsApplication",
                      "numpy", "scipy")
-    linear_capabilities = frozenset({
-        "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", *direct_solvers, *iterative_solvers,
-    })
+    linear_capabilities = LINEAR_ELASTICITY | {*direct_solvers, *iterative_solvers}
 
     @property
     def capabilities(self) -> frozenset[str]:
@@ -281,7 +284,7 @@ class KratosAdapter(FrameworkMatrices, Adapter):
         distribution of its own: without it the cases skip, they do not fail)."""
         if distribution_version("KratosConstitutiveLawsApplication") == "not installed":
             return self.linear_capabilities
-        return self.linear_capabilities | {"stvk", "neo_hookean"}
+        return self.linear_capabilities | HYPERELASTIC_LAWS
 
     def available(self) -> tuple[bool, str]:
         return module_available("KratosMultiphysics.StructuralMechanicsApplication", "Kratos")

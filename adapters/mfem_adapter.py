@@ -26,7 +26,13 @@ from .assembled_system import (
     relative_residual,
     timed_solve,
 )
-from .base import Adapter, distribution_version, module_available
+from .base import (
+    HYPERELASTIC_LAWS,
+    LINEAR_ELASTICITY,
+    Adapter,
+    distribution_version,
+    module_available,
+)
 from .lame import lame_parameters, thickness
 from .node_major import FrameworkMatrices, OwnMatrices, own_linear_system
 from .skfem_adapter import solve_direct
@@ -174,11 +180,8 @@ class MfemAdapter(FrameworkMatrices, Adapter):
     direct_solvers = ("superlu-scipy",)
     iterative_solvers = ("cg+gs-mfem",)
     distributions = ("mfem", "numpy", "scipy")
-    capabilities = frozenset({
-        "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
-        *iterative_solvers,
-    })
+    capabilities = LINEAR_ELASTICITY | HYPERELASTIC_LAWS | {*direct_solvers,
+                                                          *iterative_solvers}
 
     def available(self) -> tuple[bool, str]:
         return module_available("mfem.ser", "PyMFEM")

@@ -30,7 +30,13 @@ from .assembled_system import (
     relative_residual,
     timed_solve,
 )
-from .base import Adapter, distribution_version, module_available
+from .base import (
+    HYPERELASTIC_LAWS,
+    LINEAR_ELASTICITY,
+    Adapter,
+    distribution_version,
+    module_available,
+)
 from .lame import lame_parameters, thickness
 from .mesh_maps import locate_facets
 from .node_major import FrameworkMatrices, OwnMatrices
@@ -161,11 +167,8 @@ class NutilsAdapter(FrameworkMatrices, Adapter):
     direct_solvers = ("nutils-direct",)
     iterative_solvers = ("nutils-cg+diag",)
     distributions = ("nutils", "numpy", "scipy")
-    capabilities = frozenset({
-        "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
-        *iterative_solvers,
-    })
+    capabilities = LINEAR_ELASTICITY | HYPERELASTIC_LAWS | {*direct_solvers,
+                                                          *iterative_solvers}
 
     def available(self) -> tuple[bool, str]:
         return module_available("nutils", "Nutils")

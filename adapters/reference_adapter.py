@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 from contracts.problem import Problem
 from contracts.solution import Solution
 
-from .base import Adapter, module_available
+from .base import HYPERELASTIC_LAWS, LINEAR_ELASTICITY, Adapter, module_available
 
 if TYPE_CHECKING:
     from contracts.dynamic_system import DynamicSystem
@@ -21,11 +21,8 @@ class ReferenceAdapter(Adapter):
     direct_solvers = ("superlu",)
     iterative_solvers = ("cg+pyamg-sa",)
     distributions = ("numpy", "scipy", "pyamg")
-    capabilities = frozenset({
-        "dim1", "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", "consistent_mass", "stvk", "neo_hookean",
-        *direct_solvers, *iterative_solvers,
-    })
+    capabilities = LINEAR_ELASTICITY | HYPERELASTIC_LAWS | {
+        "dim1", "consistent_mass", *direct_solvers, *iterative_solvers}
 
     def available(self) -> tuple[bool, str]:
         return module_available("reference", "reference")

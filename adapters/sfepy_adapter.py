@@ -30,7 +30,7 @@ from .assembled_system import (
     relative_residual,
     timed_solve,
 )
-from .base import Adapter, module_available
+from .base import HYPERELASTIC_LAWS, LINEAR_ELASTICITY, Adapter, module_available
 from .lame import lame_parameters, thickness
 from .node_major import FrameworkMatrices, OwnMatrices, own_linear_system
 from .skfem_adapter import AMG_SETTINGS_3D
@@ -185,11 +185,8 @@ class SfepyAdapter(FrameworkMatrices, Adapter):
     iterative_solvers = ("sfepy-pyamg-cg+sa",)
     distributions = ("numpy", "scipy", "pyamg")
     debian_packages = DEBIAN_PACKAGES  # python3-sfepy has no pip metadata
-    capabilities = frozenset({
-        "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
-        *iterative_solvers,
-    })
+    capabilities = LINEAR_ELASTICITY | HYPERELASTIC_LAWS | {*direct_solvers,
+                                                          *iterative_solvers}
 
     def available(self) -> tuple[bool, str]:
         return module_available("sfepy.discrete.fem", "SfePy (Debian python3-sfepy)")

@@ -19,7 +19,7 @@ from contracts.rigid_modes import rigid_body_modes
 from contracts.solution import Solution, SolverInfo
 
 from .assembled_system import LinearSystem, relative_residual, timed_solve
-from .base import Adapter, library_versions, module_available
+from .base import HYPERELASTIC_LAWS, LINEAR_ELASTICITY, Adapter, library_versions, module_available
 from .lame import lame_parameters, thickness
 from .mesh_maps import locate_facets
 from .node_major import constrained_in_node_major, in_node_major, row_sum_lumping, viscous_problem
@@ -154,11 +154,8 @@ class SkfemAdapter(Adapter):
     direct_solvers = ("superlu",)
     iterative_solvers = ("cg+pyamg-sa",)
     distributions = ("scikit-fem", "numpy", "scipy", "pyamg")
-    capabilities = frozenset({
-        "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", "stvk", "neo_hookean", *direct_solvers,
-        *iterative_solvers,
-    })
+    capabilities = LINEAR_ELASTICITY | HYPERELASTIC_LAWS | {*direct_solvers,
+                                                          *iterative_solvers}
 
     def available(self) -> tuple[bool, str]:
         ok, reason = module_available("skfem", "scikit-fem")

@@ -29,7 +29,7 @@ from contracts.problem import Problem, nodal_field
 from contracts.rigid_modes import rigid_body_modes
 from contracts.solution import Solution, SolverInfo, peak_memory_mb
 
-from ..base import Adapter, module_available
+from ..base import HYPERELASTIC_LAWS, LINEAR_ELASTICITY, Adapter, module_available
 from ..lame import lame_parameters, thickness
 from ..mesh_maps import locate_facets
 from .gather import in_input_order
@@ -58,11 +58,8 @@ class FenicsxAdapter(Adapter):
     # petsc4py's version follows the PETSc it was built against
     distributions = ("fenics-dolfinx", "fenics-basix", "fenics-ffcx", "fenics-ufl", "petsc4py",
                      "mpi4py", "numpy")
-    capabilities = frozenset({
-        "dim2", "dim3", "plane_strain", "plane_stress", "traction", "body_force",
-        "point_load", "nonzero_dirichlet", "mpi", "stvk", "neo_hookean", *direct_solvers,
-        *iterative_solvers,
-    })
+    capabilities = LINEAR_ELASTICITY | HYPERELASTIC_LAWS | {"mpi", *direct_solvers,
+                                                          *iterative_solvers}
 
     def available(self) -> tuple[bool, str]:
         for module in ("dolfinx", "petsc4py", "mpi4py"):
