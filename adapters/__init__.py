@@ -53,7 +53,7 @@ def load_adapter_class(name: str) -> type[Adapter]:
         raise ValueError(f"adapter {name!r}: expected 'module:Class'")
     found = getattr(importlib.import_module(module), attribute)
     if not (isinstance(found, type) and issubclass(found, Adapter)):
-        raise TypeError(f"{name} is {found!r}, not a subclass of adapters.base.Adapter")
+        raise TypeError(f"{name} is {found!r}, not a subclass of femcheck.adapters.base.Adapter")
     return found
 
 

@@ -21,8 +21,8 @@ from typing import Callable, TypeVar
 import numpy as np
 import scipy.sparse as sp
 
-from contracts.problem import Problem, nodal_field
-from contracts.solution import Solution, SolverInfo, peak_memory_mb
+from femcheck.contracts.problem import Problem, nodal_field
+from femcheck.contracts.solution import Solution, SolverInfo, peak_memory_mb
 
 Model = TypeVar("Model")
 

@@ -21,14 +21,14 @@ import sys
 from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING
 
-from contracts.problem import Problem
-from contracts.solution import Solution
-from contracts.solver_choice import prefers_direct
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.solution import Solution
+from femcheck.contracts.solver_choice import prefers_direct
 
 if TYPE_CHECKING:  # imported when used: a worker that solves statics never loads them
     import numpy as np
 
-    from contracts.dynamic_system import DynamicSystem
+    from femcheck.contracts.dynamic_system import DynamicSystem
 
 #: option "solver" values every adapter understands; specific solver names are also accepted.
 GENERIC_SOLVERS = ("auto", "direct", "iterative")

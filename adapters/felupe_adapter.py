@@ -19,9 +19,9 @@ import time
 
 import numpy as np
 
-from contracts.problem import Problem, nodal_field
-from contracts.rigid_modes import rigid_body_modes
-from contracts.solution import Solution
+from femcheck.contracts.problem import Problem, nodal_field
+from femcheck.contracts.rigid_modes import rigid_body_modes
+from femcheck.contracts.solution import Solution
 
 from .assembled_system import (
     LinearSystem,

@@ -19,8 +19,8 @@ import re
 import numpy as np
 import scipy.sparse as sp
 
-from contracts.problem import Problem
-from contracts.solution import Solution, SolverInfo
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.solution import Solution, SolverInfo
 
 from .assembled_system import (
     check_node_coordinates,

@@ -18,7 +18,7 @@ from typing import Callable
 
 import numpy as np
 
-from contracts.problem import Problem
+from femcheck.contracts.problem import Problem
 
 from .hyperelastic_newton import HyperelasticForms
 

@@ -19,9 +19,9 @@ from typing import Callable, TypeVar
 import numpy as np
 import scipy.sparse as sp
 
-from contracts.problem import Problem
-from contracts.solution import Solution, failed
-from contracts.solver_choice import NEWTON_RTOL
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.solution import Solution, failed
+from femcheck.contracts.solver_choice import NEWTON_RTOL
 
 from .assembled_system import LinearSystem, linear_system
 from .hyperelastic_result import LoadStepRecord, inverted_element

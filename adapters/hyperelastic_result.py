@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from contracts.problem import Problem
-from contracts.solution import LoadStep, Solution, SolverInfo, failed, newton_order
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.solution import LoadStep, Solution, SolverInfo, failed, newton_order
 
 
 def stepped_solution(adapter: str, problem: Problem, steps: list[LoadStep],

@@ -1,6 +1,6 @@
 """Run one adapter on one Problem in its own process, with a timeout, and never raise.
 
-The child (``python -m adapters.worker``, under ``mpirun -n N`` for N > 1) rebuilds the
+The child (``python -m femcheck.adapters.worker``, under ``mpirun -n N`` for N > 1) rebuilds the
 Problem from a spec ``{"factory": "module:function", "args": [...], "kwargs": {...}}``,
 solves it and writes the Solution to a temporary .npz. A crash, a signal, a timeout, a
 failed import or a missing framework comes back as a Solution with status "failed",
@@ -20,7 +20,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from contracts.solution import Solution, failed, load_solution
+from femcheck.contracts.solution import Solution, failed, load_solution
 
 from .base import WORKER_FLAG, Adapter
 
@@ -65,23 +65,23 @@ def child_environment(parent: os._Environ | dict) -> dict:
 def worker_environment() -> dict:
     """The environment of an isolated child.
 
-    PYTHONPATH: the repository root first, then the harness's current directory (so
-    ``--adapters mine:MyFem`` finds ``./mine.py``, as ``python -m`` would), then the user's
-    PYTHONPATH. The project's packages win: a stray ``cases.py`` or ``reference/`` in the
-    current directory must not replace the oracle or the case definitions being judged.
+    PYTHONPATH: the harness's current directory (so ``--adapters mine:MyFem`` finds
+    ``./mine.py``, as ``python -m`` would), then the user's PYTHONPATH, then the repository
+    root (femcheck itself, for a checkout run without an install). femcheck's own modules
+    all live under ``femcheck.``, so a user's ``cases.py`` or ``reference/`` is the user's.
     """
     env = child_environment(os.environ)
     env[WORKER_FLAG] = "1"
     env[HARNESS_PID] = str(os.getpid())  # the child ends itself when this process is gone
-    env["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(filter(None, [str(REPO_ROOT), os.getcwd(),
-                                                                     env.get("PYTHONPATH")])))
+    env["PYTHONPATH"] = os.pathsep.join(dict.fromkeys(filter(None, [
+        os.getcwd(), env.get("PYTHONPATH"), str(REPO_ROOT)])))
     return env
 
 
 def solution_file_isolated(adapter: str, spec: dict, options: dict | None = None,
                            timeout: float = 600.0, n_ranks: int = 1) -> bytes:
     """run_isolated's Solution as the bytes of its file (what a cluster task sends back)."""
-    from contracts.solution import save_solution
+    from femcheck.contracts.solution import save_solution
 
     solution = run_isolated(adapter, spec, options, timeout, n_ranks)
     with tempfile.TemporaryDirectory(prefix="femcheck-") as folder:
@@ -92,7 +92,7 @@ def solution_file_isolated(adapter: str, spec: dict, options: dict | None = None
 def child_command(arguments: list[str], n_ranks: int) -> tuple[list[str], dict]:
     """The command line and environment of a child running ``adapters.worker arguments``
     (under ``mpirun -n n_ranks`` when n_ranks > 1)."""
-    command = [sys.executable, "-m", "adapters.worker", *arguments]
+    command = [sys.executable, "-P", "-m", "femcheck.adapters.worker", *arguments]
     env = worker_environment()
     if n_ranks > 1:
         command = ["mpirun", "-n", str(n_ranks), "--oversubscribe"] + command
@@ -212,7 +212,7 @@ def describe_adapter(adapter: str, timeout: float,
     """
     from .worker import DESCRIBE_MARK
 
-    command = [sys.executable, "-m", "adapters.worker", "--describe", adapter]
+    command = [sys.executable, "-P", "-m", "femcheck.adapters.worker", "--describe", adapter]
     command += ["--available"] if call_available else []
     child = subprocess.Popen(command, cwd=REPO_ROOT, env=worker_environment(),
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,

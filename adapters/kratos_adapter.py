@@ -25,8 +25,8 @@ import json
 import numpy as np
 import scipy.sparse as sp
 
-from contracts.problem import Problem, nodal_field
-from contracts.solution import Solution, SolverInfo
+from femcheck.contracts.problem import Problem, nodal_field
+from femcheck.contracts.solution import Solution, SolverInfo
 
 from .assembled_system import (
     LinearSystem,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from contracts.problem import Material
+from femcheck.contracts.problem import Material
 
 
 def lame_parameters(material: Material, dim: int, plane: str | None = None) -> tuple[float, float]:

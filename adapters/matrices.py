@@ -10,8 +10,8 @@ BilinearForms), "fenicsx" (UFL forms assembled by dolfinx, ``adapters.fenicsx.dy
 
 from __future__ import annotations
 
-from contracts.dynamic_system import DynamicSystem
-from contracts.problem import Problem
+from femcheck.contracts.dynamic_system import DynamicSystem
+from femcheck.contracts.problem import Problem
 
 from . import ADAPTERS, get_adapter
 from .base import Adapter

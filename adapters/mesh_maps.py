@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from contracts.geometry import facet_keys
+from femcheck.contracts.geometry import facet_keys
 
 
 def locate_facets(candidates: np.ndarray, wanted: np.ndarray, n_nodes: int, group: str,

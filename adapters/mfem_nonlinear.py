@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from contracts.problem import Problem
+from femcheck.contracts.problem import Problem
 
 from .hyperelastic_newton import HyperelasticForms
 

@@ -15,8 +15,8 @@ from typing import NamedTuple
 import numpy as np
 import scipy.sparse as sp
 
-from contracts.dynamic_system import DynamicSystem, damping_constants
-from contracts.problem import Problem
+from femcheck.contracts.dynamic_system import DynamicSystem, damping_constants
+from femcheck.contracts.problem import Problem
 
 from .assembled_system import LinearSystem, linear_system
 

@@ -22,10 +22,10 @@ import time
 
 import numpy as np
 
-from contracts.problem import Problem
-from contracts.solution import Solution, failed
-from contracts.solver_choice import NEWTON_RTOL
-from contracts.validation import constrained_dofs
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.solution import Solution, failed
+from femcheck.contracts.solver_choice import NEWTON_RTOL
+from femcheck.contracts.validation import constrained_dofs
 
 from .base import library_versions
 from .hyperelastic_newton import newton_stopped

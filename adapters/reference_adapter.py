@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from contracts.problem import Problem
-from contracts.solution import Solution
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.solution import Solution
 
 from .base import HYPERELASTIC_LAWS, LINEAR_ELASTICITY, Adapter, module_available
 
 if TYPE_CHECKING:
-    from contracts.dynamic_system import DynamicSystem
+    from femcheck.contracts.dynamic_system import DynamicSystem
 
 
 class ReferenceAdapter(Adapter):
@@ -25,13 +25,13 @@ class ReferenceAdapter(Adapter):
         "dim1", "consistent_mass", *direct_solvers, *iterative_solvers}
 
     def available(self) -> tuple[bool, str]:
-        return module_available("reference", "reference")
+        return module_available("femcheck.reference", "reference")
 
     def solve(self, problem: Problem, options: dict) -> Solution:
-        import reference
+        from femcheck import reference
 
         if problem.nonlinear:  # Newton's method; option "newton_rtol" (default 1e-12)
-            from reference.nonlinear import NewtonSettings, solve_nonlinear
+            from femcheck.reference.nonlinear import NewtonSettings, solve_nonlinear
 
             return solve_nonlinear(problem, NewtonSettings(
                 rtol=float(options.get("newton_rtol", NewtonSettings.rtol))))
@@ -43,10 +43,10 @@ class ReferenceAdapter(Adapter):
 
     def assemble_matrices(self, problem: Problem, damping=None) -> DynamicSystem:
         """The oracle's own assembly (reference.assembly), its lumped mass the slides' d+1 split."""
-        import reference
-        from contracts.dynamic_system import DynamicSystem, damping_constants
-        from contracts.validation import constrained_dofs
-        from reference.dynamics import damping_matrix
+        from femcheck import reference
+        from femcheck.contracts.dynamic_system import DynamicSystem, damping_constants
+        from femcheck.contracts.validation import constrained_dofs
+        from femcheck.reference.dynamics import damping_matrix
 
         damping = damping_constants(damping)
         dofs, values = constrained_dofs(problem)
@@ -58,6 +58,6 @@ class ReferenceAdapter(Adapter):
 
     def natural_frequencies(self, problem: Problem, n_modes: int = 3, mass: str = "consistent"):
         """The oracle's own eigen solution (reference.modes)."""
-        from reference.modes import natural_frequencies
+        from femcheck.reference.modes import natural_frequencies
 
         return natural_frequencies(problem, n_modes, mass).omega

@@ -20,9 +20,9 @@ import functools
 import numpy as np
 import scipy.sparse as sp
 
-from contracts.problem import Problem
-from contracts.rigid_modes import rigid_body_modes
-from contracts.solution import Solution, SolverInfo
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.rigid_modes import rigid_body_modes
+from femcheck.contracts.solution import Solution, SolverInfo
 
 from .assembled_system import (
     check_node_coordinates,

@@ -13,10 +13,10 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from contracts.dynamic_system import DynamicSystem, damping_constants
-from contracts.problem import Problem, nodal_field
-from contracts.rigid_modes import rigid_body_modes
-from contracts.solution import Solution, SolverInfo
+from femcheck.contracts.dynamic_system import DynamicSystem, damping_constants
+from femcheck.contracts.problem import Problem, nodal_field
+from femcheck.contracts.rigid_modes import rigid_body_modes
+from femcheck.contracts.solution import Solution, SolverInfo
 
 from .assembled_system import LinearSystem, relative_residual, timed_solve
 from .base import HYPERELASTIC_LAWS, LINEAR_ELASTICITY, Adapter, library_versions, module_available

@@ -15,8 +15,8 @@ from typing import Callable
 
 import numpy as np
 
-from contracts.problem import Problem
-from contracts.solution import Solution
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.solution import Solution
 
 from .assembled_system import LinearSystem
 from .base import library_versions

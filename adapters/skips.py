@@ -9,7 +9,7 @@ AdapterCallFailed when that child failed or timed out, which passes through to t
 
 from __future__ import annotations
 
-from contracts.problem import Problem
+from femcheck.contracts.problem import Problem
 
 from .base import Adapter
 

@@ -1,7 +1,7 @@
-"""The isolated child: ``python -m adapters.worker <job.json>`` (every MPI rank runs it),
-``python -m adapters.worker --serve ADAPTER JOBS DONE`` (a warm worker: jobs one JSON
+"""The isolated child: ``python -m femcheck.adapters.worker <job.json>`` (every MPI rank runs it),
+``python -m femcheck.adapters.worker --serve ADAPTER JOBS DONE`` (a warm worker: jobs one JSON
 line each from the JOBS FIFO, each answered on DONE; see adapters.worker_pool), or
-``python -m adapters.worker --describe module:Class [--available]`` (what the harness
+``python -m femcheck.adapters.worker --describe module:Class [--available]`` (what the harness
 needs to know of a user's adapter without importing it itself).
 
 The job names the adapter, the Problem factory ("module:function" + args/kwargs), the
@@ -24,9 +24,9 @@ import threading
 import time
 import traceback
 
-from contracts.problem import build_problem
-from contracts.solution import Solution, failed, save_solution
-from contracts.sources import imported_sources
+from femcheck.contracts.problem import build_problem
+from femcheck.contracts.solution import Solution, failed, save_solution
+from femcheck.contracts.sources import imported_sources
 
 from . import get_adapter
 from .skips import skip_reason

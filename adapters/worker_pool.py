@@ -2,7 +2,7 @@
 
 A fresh process per solve pays the interpreter, the framework's import and its JIT caches
 every time (most of a small run's wall time). A ``WarmWorker`` is the child of
-``adapters.isolation`` kept alive: ``python -m adapters.worker --serve`` (under ``mpirun
+``adapters.isolation`` kept alive: ``python -m femcheck.adapters.worker --serve`` (under ``mpirun
 -n N`` for N ranks) reads one job per line from a FIFO, solves it, writes the Solution
 file and answers on a second FIFO. Every guarantee of ``run_isolated`` stays:
 
@@ -33,7 +33,7 @@ import threading
 import time
 from pathlib import Path
 
-from contracts.solution import Solution, failed, load_solution
+from femcheck.contracts.solution import Solution, failed, load_solution
 
 from .isolation import REPO_ROOT, child_command, describe_exit, kill_group, stderr_tail
 
@@ -243,7 +243,7 @@ class WorkerPool:
         return worker
 
     def _give_back(self, worker: WarmWorker, solution: Solution) -> None:
-        from contracts.sources import file_sha256
+        from femcheck.contracts.sources import file_sha256
 
         keep = (self.reuse and worker.alive and solution.status in ("ok", "skipped")
                 and all(file_sha256(path) == sha for path, sha in worker.manifest.items()))

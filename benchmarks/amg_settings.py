@@ -27,10 +27,10 @@ import scipy.sparse.linalg as spla
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import cases  # noqa: E402
-from contracts.rigid_modes import rigid_body_modes  # noqa: E402
-from reference.linear_solvers import AMG_SETTINGS_3D, relative_residual  # noqa: E402
-from reference.solve import static_system  # noqa: E402
+from femcheck import cases  # noqa: E402
+from femcheck.contracts.rigid_modes import rigid_body_modes  # noqa: E402
+from femcheck.reference.linear_solvers import AMG_SETTINGS_3D, relative_residual  # noqa: E402
+from femcheck.reference.solve import static_system  # noqa: E402
 
 RTOL = 1e-8
 _JACOBI = ("jacobi", {"omega": 4.0 / 3.0})

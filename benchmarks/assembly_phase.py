@@ -26,9 +26,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import cases  # noqa: E402
-from reference import sparsity  # noqa: E402
-from reference.solve import static_system  # noqa: E402
+from femcheck import cases  # noqa: E402
+from femcheck.reference import sparsity  # noqa: E402
+from femcheck.reference.solve import static_system  # noqa: E402
 
 
 def oracle_phase(problem) -> float:
@@ -41,7 +41,7 @@ def oracle_phase(problem) -> float:
 def fenicsx_phase(problem) -> float:
     from mpi4py import MPI
 
-    from adapters.fenicsx.adapter import FenicsxAdapter, FenicsxRun
+    from femcheck.adapters.fenicsx.adapter import FenicsxAdapter, FenicsxRun
 
     run = FenicsxRun(problem, {"solver": "cg+gamg"}, MPI.COMM_WORLD, FenicsxAdapter())
     run.build_mesh()

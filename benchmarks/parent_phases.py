@@ -22,9 +22,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from contracts.problem import build_problem  # noqa: E402
-from contracts.solution import Solution  # noqa: E402
-from contracts.validation import validate  # noqa: E402
+from femcheck.contracts.problem import build_problem  # noqa: E402
+from femcheck.contracts.solution import Solution  # noqa: E402
+from femcheck.contracts.validation import validate  # noqa: E402
 from femcheck.run_report.nodal import write_nodal_results  # noqa: E402
 from femcheck.runner import CaseLevel, RunResult, child_spec, problem_spec  # noqa: E402
 

@@ -39,12 +39,12 @@ import scipy.sparse.linalg as spla
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from cases.meshes import box  # noqa: E402
-from contracts.problem import Material, Mesh, Problem  # noqa: E402
+from femcheck.cases.meshes import box  # noqa: E402
 from femcheck.compare import max_norm_relative_difference  # noqa: E402
-from reference import sparsity  # noqa: E402
-from reference.assembly import stiffness_matrix  # noqa: E402
-from reference.material import lame_parameters  # noqa: E402
+from femcheck.contracts.problem import Material, Mesh, Problem  # noqa: E402
+from femcheck.reference import sparsity  # noqa: E402
+from femcheck.reference.assembly import stiffness_matrix  # noqa: E402
+from femcheck.reference.material import lame_parameters  # noqa: E402
 
 MATERIAL = Material(E=1.0, nu=0.3)
 
@@ -125,7 +125,7 @@ def dolfinx_assembly(mesh: Mesh, repeats: int, n_create_box: int | None = None) 
     from mpi4py import MPI
     from petsc4py import PETSc
 
-    from adapters.fenicsx import compat
+    from femcheck.adapters.fenicsx import compat
 
     lam, mu = lame_parameters(MATERIAL.E, MATERIAL.nu)
 

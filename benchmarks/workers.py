@@ -62,8 +62,8 @@ def measure(selection: Selection) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import cases
-    from adapters import ADAPTERS
+    from femcheck import cases
+    from femcheck.adapters import ADAPTERS
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--cases", help="comma-separated cases (default: the default suite)")

@@ -19,7 +19,7 @@ Registered cases (``list_cases()``; ``CASES[name]`` holds each one's parameters)
 
 # importing a case module registers its cases (dynamic_scenes: the dynamic scenes, which are
 # not in the default suite)
-from cases import (  # noqa: F401
+from femcheck.cases import (  # noqa: F401
     cantilever,
     dynamic_scenes,
     hyperelastic,
@@ -29,8 +29,8 @@ from cases import (  # noqa: F401
     slide_tetrahedron,
     square,
 )
-from cases.mesh_file import load_case
-from cases.registry import (
+from femcheck.cases.mesh_file import load_case
+from femcheck.cases.registry import (
     CASES,
     CaseError,
     CaseInfo,

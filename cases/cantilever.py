@@ -32,10 +32,18 @@ from functools import partial
 
 import numpy as np
 
-from cases.meshes import BoxRecipe, node_at, recipe_box, rectangle, with_groups
-from cases.meshes import perturb as perturbed
-from cases.registry import CaseError, case, positive
-from contracts.problem import Dirichlet, ExactSolution, Material, Mesh, Probe, Problem, Traction
+from femcheck.cases.meshes import BoxRecipe, node_at, recipe_box, rectangle, with_groups
+from femcheck.cases.meshes import perturb as perturbed
+from femcheck.cases.registry import CaseError, case, positive
+from femcheck.contracts.problem import (
+    Dirichlet,
+    ExactSolution,
+    Material,
+    Mesh,
+    Probe,
+    Problem,
+    Traction,
+)
 
 
 def _plane_stress_constants(E: float, nu: float, plane: str) -> tuple[float, float]:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from contracts.checks import Source
+from femcheck.contracts.checks import Source
 
 
 @dataclass(frozen=True)

@@ -21,9 +21,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from cases.expressions import Expression, ExpressionError, parse_expression
-from contracts.geometry import cell_facets, facet_keys
-from contracts.problem import ExactSolution, Mesh
+from femcheck.cases.expressions import Expression, ExpressionError, parse_expression
+from femcheck.contracts.geometry import cell_facets, facet_keys
+from femcheck.contracts.problem import ExactSolution, Mesh
 
 # Facet normals at a node further apart than this make a corner: no pressure direction.
 CORNER_DEGREES = 30.0

@@ -26,10 +26,10 @@ from typing import Callable
 
 import numpy as np
 
-from cases.cantilever import beam_rectangle
-from cases.meshes import node_at, rectangle
-from cases.registry import CaseError, case, positive
-from contracts.problem import Dirichlet, Material, Mesh, Probe, Problem, Traction
+from femcheck.cases.cantilever import beam_rectangle
+from femcheck.cases.meshes import node_at, rectangle
+from femcheck.cases.registry import CaseError, case, positive
+from femcheck.contracts.problem import Dirichlet, Material, Mesh, Probe, Problem, Traction
 
 #: β_nL of a clamped-free Euler–Bernoulli beam: the roots of cos βL cosh βL = −1.
 CANTILEVER_BETA_L = (1.875104068711961, 4.694091132974175, 7.854757438237613,

@@ -17,10 +17,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from cases.cantilever import beam_rectangle, cantilever3d
-from cases.meshes import node_at, rectangle, with_groups
-from cases.registry import CaseError, case, positive
-from contracts.problem import Dirichlet, Material, Probe, Problem, Traction
+from femcheck.cases.cantilever import beam_rectangle, cantilever3d
+from femcheck.cases.meshes import node_at, rectangle, with_groups
+from femcheck.cases.registry import CaseError, case, positive
+from femcheck.contracts.problem import Dirichlet, Material, Probe, Problem, Traction
 
 
 def load_factors(steps: int) -> tuple[float, ...]:

@@ -18,11 +18,11 @@ from functools import partial
 
 import numpy as np
 
-from cases.elasticity import lame
-from cases.meshes import box, rectangle, with_groups
-from cases.meshes import perturb as perturbed
-from cases.registry import CaseError, case
-from contracts.problem import BodyForce, Dirichlet, ExactSolution, Material, Mesh, Problem
+from femcheck.cases.elasticity import lame
+from femcheck.cases.meshes import box, rectangle, with_groups
+from femcheck.cases.meshes import perturb as perturbed
+from femcheck.cases.registry import CaseError, case
+from femcheck.contracts.problem import BodyForce, Dirichlet, ExactSolution, Material, Mesh, Problem
 
 
 def _sines(x: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -42,19 +42,19 @@ from typing import Any, Callable
 import meshio
 import numpy as np
 
-from cases.case_fields import (
+from femcheck.cases.case_fields import (
     FieldError,
     exact_solution,
     expression,
     pressure_traction,
     vector_field,
 )
-from cases.expressions import CONSTANTS, COORDINATES, FUNCTIONS
-from cases.meshes import node_at, orient
-from cases.registry import CaseError, build, case, is_number
-from contracts.geometry import boundary_facets
-from contracts.point_location import PointOutsideMesh, locate_point
-from contracts.problem import (
+from femcheck.cases.expressions import CONSTANTS, COORDINATES, FUNCTIONS
+from femcheck.cases.meshes import node_at, orient
+from femcheck.cases.registry import CaseError, build, case, is_number
+from femcheck.contracts.geometry import boundary_facets
+from femcheck.contracts.point_location import PointOutsideMesh, locate_point
+from femcheck.contracts.problem import (
     TENSOR_COMPONENTS,
     BodyForce,
     Dirichlet,
@@ -64,7 +64,7 @@ from contracts.problem import (
     Problem,
     Traction,
 )
-from contracts.reference_values import (
+from femcheck.contracts.reference_values import (
     AT_EXTRAPOLATED,
     AT_FINEST,
     DEFAULT_ORDER_BAND,

@@ -35,8 +35,8 @@ from typing import Callable
 
 import numpy as np
 
-from contracts.geometry import boundary_facets, signed_measures
-from contracts.problem import Mesh
+from femcheck.contracts.geometry import boundary_facets, signed_measures
+from femcheck.contracts.problem import Mesh
 
 DIAGONALS = ("right", "left", "alternating", "crossed")
 TET_PATTERNS = ("kuhn", "five")

@@ -14,10 +14,10 @@ from functools import partial
 
 import numpy as np
 
-from cases.meshes import box, rectangle, with_groups
-from cases.meshes import perturb as perturbed
-from cases.registry import CaseError, case
-from contracts.problem import Dirichlet, ExactSolution, Material, Mesh, Problem
+from femcheck.cases.meshes import box, rectangle, with_groups
+from femcheck.cases.meshes import perturb as perturbed
+from femcheck.cases.registry import CaseError, case
+from femcheck.contracts.problem import Dirichlet, ExactSolution, Material, Mesh, Problem
 
 
 def linear_displacement(x: np.ndarray, *, c, G) -> np.ndarray:

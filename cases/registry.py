@@ -18,8 +18,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from contracts.problem import Problem
-from contracts.validation import validate
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.validation import validate
 
 
 class CaseError(ValueError):

@@ -22,11 +22,19 @@ from functools import partial
 
 import numpy as np
 
-from cases.meshes import box, node_at, with_groups
-from cases.meshes import perturb as perturbed
-from cases.patch import linear_displacement, linear_gradient
-from cases.registry import case, positive
-from contracts.problem import Dirichlet, ExactSolution, Material, Mesh, Probe, Problem, Traction
+from femcheck.cases.meshes import box, node_at, with_groups
+from femcheck.cases.meshes import perturb as perturbed
+from femcheck.cases.patch import linear_displacement, linear_gradient
+from femcheck.cases.registry import case, positive
+from femcheck.contracts.problem import (
+    Dirichlet,
+    ExactSolution,
+    Material,
+    Mesh,
+    Probe,
+    Problem,
+    Traction,
+)
 
 
 def unit_tetrahedron() -> Mesh:

@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from cases.meshes import node_at, rectangle, with_groups
-from cases.meshes import perturb as perturbed
-from cases.registry import case, positive
-from contracts.problem import Dirichlet, Material, Probe, Problem, Traction
+from femcheck.cases.meshes import node_at, rectangle, with_groups
+from femcheck.cases.meshes import perturb as perturbed
+from femcheck.cases.registry import case, positive
+from femcheck.contracts.problem import Dirichlet, Material, Probe, Problem, Traction
 
 
 @case("square", dims=2, levels=(0, 1, 2, 3), has_exact=False,

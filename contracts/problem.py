@@ -28,8 +28,8 @@ from typing import Callable, Literal, Sequence
 
 import numpy as np
 
-from contracts.geometry import max_edge_length
-from contracts.reference_values import ExpectedOrder, ReferenceValue
+from femcheck.contracts.geometry import max_edge_length
+from femcheck.contracts.reference_values import ExpectedOrder, ReferenceValue
 
 PlaneMode = Literal["strain", "stress"]
 MaterialLaw = Literal["linear", "stvk", "neo_hookean"]

@@ -24,7 +24,7 @@ import numbers
 import numpy as np
 from scipy.spatial import cKDTree
 
-from contracts.geometry import (
+from femcheck.contracts.geometry import (
     boundary_facets,
     cell_facets,
     facet_keys,
@@ -32,8 +32,8 @@ from contracts.geometry import (
     longest_edges,
     signed_measures,
 )
-from contracts.point_location import PointOutsideMesh, locate_point
-from contracts.problem import (
+from femcheck.contracts.point_location import PointOutsideMesh, locate_point
+from femcheck.contracts.problem import (
     MATERIAL_LAWS,
     TENSOR_COMPONENTS,
     Mesh,
@@ -42,7 +42,7 @@ from contracts.problem import (
     nodal_field,
     validated_by_parent,
 )
-from contracts.rigid_modes import free_rigid_body_motions
+from femcheck.contracts.rigid_modes import free_rigid_body_motions
 
 # How many culprit indices a message lists before "…".
 _SHOWN = 10

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import Delaunay
 
-from cases.mesh_writer import write_gmsh
+from femcheck.cases.mesh_writer import write_gmsh
 
 HERE = Path(__file__).resolve().parent
 

@@ -13,8 +13,8 @@ import typing
 
 import numpy as np
 
-from contracts.problem import Problem
-from contracts.solution import Solution, SolverInfo, Status, failed
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.solution import Solution, SolverInfo, Status, failed
 
 STATUSES = typing.get_args(Status)
 
@@ -96,7 +96,7 @@ def _no_inverted_element(solution: Solution, problem: Problem) -> None:
     every step (StVK's energy is finite for J ≤ 0, so a code may converge to a mirrored,
     inverted state and call it a solution; the oracle refuses one, see
     reference.nonlinear.newton). J per element is its deformed over its reference measure."""
-    from contracts.geometry import signed_measures
+    from femcheck.contracts.geometry import signed_measures
 
     if not problem.nonlinear:
         return

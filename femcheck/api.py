@@ -37,8 +37,8 @@ from typing import Callable, Iterable, Iterator, Sequence
 import numpy as np
 import pandas as pd
 
-from contracts.checks import Tolerance
-from contracts.problem import (
+from femcheck.contracts.checks import Tolerance
+from femcheck.contracts.problem import (
     BodyForce,
     Dirichlet,
     ExactSolution,
@@ -99,7 +99,7 @@ def problem(name: str, points, cells, *, material: Material,
     become P1 nodal fields (FieldValues). Raises ``contracts.validation.ProblemError``
     naming the culprit for a Problem no solver should be given.
     """
-    from contracts.validation import validate
+    from femcheck.contracts.validation import validate
 
     points = np.array(points, dtype=float)
     cells = np.array(cells, dtype=np.int64)

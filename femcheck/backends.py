@@ -22,7 +22,7 @@ import io
 import os
 import threading
 
-from contracts.solution import Solution, failed
+from femcheck.contracts.solution import Solution, failed
 from femcheck.usage import UsageError
 
 WORKER_MODES = ("warm", "fresh")
@@ -111,8 +111,8 @@ class DaskBackend:
 
     def solve(self, adapter: str, spec: dict, options: dict | None = None,
               timeout: float = 600.0, n_ranks: int = 1) -> Solution:
-        from adapters.isolation import solution_file_isolated
-        from contracts.solution import load_solution
+        from femcheck.adapters.isolation import solution_file_isolated
+        from femcheck.contracts.solution import load_solution
 
         args = list(spec.get("args", [])) if isinstance(spec, dict) else []
         case = str(args[0]) if args else "?"
@@ -152,7 +152,7 @@ def open_backend(workers: str = "warm", scheduler: str | None = None, jobs: int 
         return DaskBackend(scheduler, jobs)
     if workers not in WORKER_MODES:
         raise ValueError(f"workers must be one of {', '.join(WORKER_MODES)}, got {workers!r}")
-    from adapters.worker_pool import WorkerPool
+    from femcheck.adapters.worker_pool import WorkerPool
 
     return WorkerPool(reuse=workers == "warm")
 

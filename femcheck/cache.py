@@ -35,9 +35,9 @@ from pathlib import Path
 
 import numpy as np
 
-from contracts.problem import ExactSolution, Problem
-from contracts.solution import Solution, atomic_write, load_solution, save_solution
-from contracts.sources import file_sha256
+from femcheck.contracts.problem import ExactSolution, Problem
+from femcheck.contracts.solution import Solution, atomic_write, load_solution, save_solution
+from femcheck.contracts.sources import file_sha256
 
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_CACHE_DIR = PROJECT_ROOT / ".cache" / "results"

@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Literal
 
-from contracts.checks import CheckResult, CheckStatus, Source
+from femcheck.contracts.checks import CheckResult, CheckStatus, Source
 
 #: the source of a record that failed before any comparison: the run itself
 RecordSource = Source | Literal["run"]

@@ -63,8 +63,8 @@ def check_problems_build(case_names: list[str], levels: list[int] | None, params
     of every adapter. Returns the built Problems by ``runner.spec_key``, for the run to use
     instead of building them again.
     """
-    import cases
-    from contracts.problem import build_problem
+    from femcheck import cases
+    from femcheck.contracts.problem import build_problem
     from femcheck.runner import file_spec, problem_spec, spec_key
 
     built = {}
@@ -98,7 +98,7 @@ def check_factories_build(factories: list[str], levels: list[int] | None,
     the built Problems by ``runner.spec_key``, as ``check_problems_build`` does."""
     import importlib
 
-    from contracts.problem import build_problem
+    from femcheck.contracts.problem import build_problem
     from femcheck.runner import factory_problem_spec, spec_key
 
     if os.getcwd() not in sys.path and "" not in sys.path:  # the children's PYTHONPATH has it
@@ -135,8 +135,8 @@ def check_factories_build(factories: list[str], levels: list[int] | None,
 
 def _input_error(error: Exception) -> str:
     """An input error's own message; any other exception also names its type."""
-    from cases import CaseError
-    from contracts.validation import ProblemError
+    from femcheck.cases import CaseError
+    from femcheck.contracts.validation import ProblemError
 
     if isinstance(error, (CaseError, ProblemError)):
         return str(error)
@@ -193,8 +193,8 @@ def build_parser() -> argparse.ArgumentParser:
                      "femcheck.api Problem, imported from the current directory or PYTHONPATH "
                      "(repeatable; see docs/api.md)")
     run.add_argument("--adapters", help="comma-separated adapter names, or 'module:Class' of your "
-                     "own, imported from the femcheck repository, the current directory or "
-                     "PYTHONPATH, in that order (default: every adapter)")
+                     "own, imported from the current directory, then PYTHONPATH (default: every "
+                     "adapter)")
     run.add_argument("--levels",
                      help="comma-separated refinement levels (default: each case's own)")
     run.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
@@ -243,8 +243,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def command_list() -> int:
-    import cases
-    from adapters import ADAPTERS, get_adapter
+    from femcheck import cases
+    from femcheck.adapters import ADAPTERS, get_adapter
 
     print("Cases:")
     for name, info in cases.CASES.items():
@@ -265,8 +265,8 @@ def command_list() -> int:
 
 @interrupts_raised()  # SIGTERM unwinds the run from the first child started (the import check) on
 def command_run(args: argparse.Namespace) -> int:
-    import cases
-    from adapters import ADAPTERS
+    from femcheck import cases
+    from femcheck.adapters import ADAPTERS
     from femcheck.harness import run_suite
     from femcheck.runner import Selection, check_case_labels
 
@@ -356,7 +356,7 @@ def check_jobs(jobs: int | None, scheduler: str | None) -> int:
 def check_user_adapters_import(adapter_names: list[str], timeout: float) -> None:
     """Every "module:Class" adapter imports and is an Adapter, else a usage error naming
     the ImportError. The import runs user code, so it is tried in a child process."""
-    from adapters.isolation import describe_adapter
+    from femcheck.adapters.isolation import describe_adapter
 
     for name in adapter_names:
         if ":" not in name:
@@ -364,8 +364,7 @@ def check_user_adapters_import(adapter_names: list[str], timeout: float) -> None
         found = describe_adapter(name, timeout, call_available=False)
         if not found.imported:
             raise UsageError(f"--adapters {name}: cannot import it: {found.error} (modules are "
-                             "looked up in the femcheck repository, then in the current "
-                             "directory, then on PYTHONPATH)")
+                             "looked up in the current directory, then on PYTHONPATH)")
 
 
 # Debian's python3-matplotlib (beside dolfinx) leaves its mpl_toolkits on the path of the

@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from contracts.problem import Problem
-from contracts.solution import Solution
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.solution import Solution
 from femcheck.probe_values import probe_value
 
 

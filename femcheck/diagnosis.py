@@ -28,9 +28,9 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg
 
-from contracts.problem import Problem
-from contracts.rigid_modes import rigid_body_modes
 from femcheck.compare import as_nodal_field
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.rigid_modes import rigid_body_modes
 from femcheck.convergence import observed_order
 
 FindingKind = Literal[

@@ -19,10 +19,10 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
-from contracts.problem import Problem
 from femcheck import environment
 from femcheck.cache import ResultCache
 from femcheck.check_records import CheckRecord
+from femcheck.contracts.problem import Problem
 from femcheck.faults import UnusableFolder
 from femcheck.measures import NORMS
 from femcheck.result_rows import PROBE_ERROR_SUFFIX, ResultRow, group_rows
@@ -123,7 +123,7 @@ def diagnose_differences(runs: list[CaseLevel], rows: list[ResultRow],
     force difference K·d sits, not only by where the displacement difference does.
     """
     from femcheck.diagnosis import diagnose
-    from reference import stiffness_matrix
+    from femcheck.reference import stiffness_matrix
 
     failed = {(c.case, c.level, c.adapter) for c in checks
               if c.source == "oracle" and not c.passed}
@@ -210,7 +210,7 @@ def run_suite(
     later levels solve (the result is the same either way: a level's analysis depends on
     that level alone, a case's plots on its levels alone).
     """
-    from contracts.checks import DEFAULT_BASELINE_DIR
+    from femcheck.contracts.checks import DEFAULT_BASELINE_DIR
     from femcheck.published_checks import published_checks
     from femcheck.verdict import evaluate_checks
 

@@ -22,9 +22,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from contracts.problem import Problem
-from contracts.solution import Solution
-from contracts.solver_choice import NEWTON_RTOL
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.solution import Solution
+from femcheck.contracts.solver_choice import NEWTON_RTOL
 from femcheck.result_rows import StepDifference
 
 #: the floor of the tolerance: linear direct solves agree to it (femcheck.roundoff)
@@ -68,9 +68,9 @@ def step_comparison(problem: Problem, solution: Solution, oracle: Solution) -> S
 
 def newton_tolerance(problem: Problem, oracle: Solution) -> tuple[float, str]:
     """max(1e-10, κ₁(K_T,ff) · NEWTON_RTOL) and its reason (K_T at the oracle's last step)."""
-    from contracts.validation import constrained_dofs
+    from femcheck.contracts.validation import constrained_dofs
+    from femcheck.reference.nonlinear import hyperelastic_body
     from femcheck.roundoff import one_norm_condition
-    from reference.nonlinear import hyperelastic_body
 
     K = hyperelastic_body(problem).hessian(oracle.displacement.ravel()).tocsc()
     dofs, _ = constrained_dofs(problem)
@@ -84,8 +84,8 @@ def newton_tolerance(problem: Problem, oracle: Solution) -> tuple[float, str]:
 
 def diagnose_nonlinear(problem: Problem, solution: Solution, oracle: Solution) -> str | None:
     """A sentence naming the mismatch, if the candidate is another law's solution."""
-    from reference import solve
-    from reference.nonlinear import solve_nonlinear
+    from femcheck.reference import solve
+    from femcheck.reference.nonlinear import solve_nonlinear
 
     u = solution.displacement
     linear = solve(replace(problem, material=replace(problem.material, law="linear"),

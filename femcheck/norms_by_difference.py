@@ -19,10 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from contracts.problem import Problem
-from reference import elements
-from reference.errors import ExactSamples
-from reference.material import effective_lame
+from femcheck.contracts.problem import Problem
+from femcheck.reference import elements
+from femcheck.reference.errors import ExactSamples
+from femcheck.reference.material import effective_lame
 
 #: the largest (sum of the terms' sizes) / result allowed: beyond it the subtraction would
 #: lose more than ~4 of 16 digits (relative error above ~1e-12), and the quadrature is used

@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from contracts.point_location import locate_point
-from contracts.problem import TENSOR_COMPONENTS, Probe, Problem
+from femcheck.contracts.point_location import locate_point
+from femcheck.contracts.problem import TENSOR_COMPONENTS, Probe, Problem
 from femcheck.strain_stress import (
     element_strains,
     nodal_averages,

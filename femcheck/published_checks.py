@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import pandas as pd
 
-from contracts.checks import Check, evaluate
-from contracts.reference_values import AT_EXTRAPOLATED, AT_FINEST, ReferenceValue
 from femcheck.check_records import CheckRecord
+from femcheck.contracts.checks import Check, evaluate
+from femcheck.contracts.reference_values import AT_EXTRAPOLATED, AT_FINEST, ReferenceValue
 
 #: a published check's name: <case>/<adapter>/published:<quantity>@L<level> or @extrapolated
 NAME_MARK = "/published:"

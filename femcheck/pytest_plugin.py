@@ -23,8 +23,8 @@ from typing import Callable, Mapping
 
 import pytest
 
-from contracts.checks import DEFAULT_TOLERANCES, Check, Tolerance, evaluate
-from contracts.solution import atomic_write
+from femcheck.contracts.checks import DEFAULT_TOLERANCES, Check, Tolerance, evaluate
+from femcheck.contracts.solution import atomic_write
 
 #: the default tolerance of a baseline value: a re-run of the same code (contracts.checks)
 BASELINE_TOLERANCE = DEFAULT_TOLERANCES["baseline"]

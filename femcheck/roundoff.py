@@ -14,7 +14,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from contracts.problem import Problem
+from femcheck.contracts.problem import Problem
 
 # The fixed floor: identical discretisation + direct solve, κ small.
 ROUND_OFF = 1e-10
@@ -24,8 +24,8 @@ MAX_DOFS = 200_000
 
 def free_stiffness(problem: Problem) -> sp.csc_matrix:
     """The oracle's K with the Dirichlet rows and columns removed."""
-    from contracts.validation import constrained_dofs
-    from reference import stiffness_matrix
+    from femcheck.contracts.validation import constrained_dofs
+    from femcheck.reference import stiffness_matrix
 
     K = stiffness_matrix(problem).tocsc()
     dofs, _ = constrained_dofs(problem)

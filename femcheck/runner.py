@@ -20,11 +20,11 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from contracts.problem import Problem, build_problem
-from contracts.solution import Solution, failed
 from femcheck.admission import admit
 from femcheck.cache import ResultCache, norms_key, solve_key
 from femcheck.check_records import CheckRecord
+from femcheck.contracts.problem import Problem, build_problem
+from femcheck.contracts.solution import Solution, failed
 from femcheck.measures import NORMS
 from femcheck.oracle import ORACLE
 from femcheck.result_rows import NormError, OracleDifference, ProbeValue, ResultRow
@@ -88,7 +88,7 @@ class RunResult:
 
 def problem_spec(case: str, level: int, params: dict) -> dict:
     """How a child process rebuilds the identical built-in Problem."""
-    return {"factory": "cases:build", "args": [case, level], "kwargs": dict(params)}
+    return {"factory": "femcheck.cases:build", "args": [case, level], "kwargs": dict(params)}
 
 
 def child_spec(spec: dict) -> dict:
@@ -98,13 +98,13 @@ def child_spec(spec: dict) -> dict:
     (every rank) skips validating it again (contracts.problem.build_problem). A case file
     is read again by the child, which may find it edited since: it validates it anew.
     """
-    return {**spec, "validated": True} if spec.get("factory") == "cases:build" else spec
+    return {**spec, "validated": True} if spec.get("factory") == "femcheck.cases:build" else spec
 
 
 def file_spec(path: str, level: int = 0) -> dict:
     """How a child process rebuilds a Problem loaded from a mesh-file description."""
-    return {"factory": "cases.mesh_file:load_case", "args": [str(Path(path).resolve()), level],
-            "kwargs": {}}
+    return {"factory": "femcheck.cases.mesh_file:load_case",
+            "args": [str(Path(path).resolve()), level], "kwargs": {}}
 
 
 def spec_key(spec: dict) -> str:
@@ -114,7 +114,7 @@ def spec_key(spec: dict) -> str:
 
 def planned_runs(selection: Selection) -> list[tuple[str, int, dict]]:
     """(case label, level, spec) of every case level the selection asks for."""
-    import cases
+    from femcheck import cases
 
     planned = []
     for case in selection.cases:
@@ -136,7 +136,7 @@ def check_case_labels(selection: Selection) -> None:
     a built-in case's name: rows, checks, baselines and nodal output are keyed by the label,
     so two problems under one label would be judged together (a built-in case's declared
     checks and baselines applied to another problem)."""
-    import cases
+    from femcheck import cases
 
     owners = {name: f"the built-in case {name}" for name in selection.cases}
     others = [(label, f"case file {path}") for label, path in
@@ -163,8 +163,8 @@ def factory_label(factory: str) -> str:
 def case_file_levels(path: str) -> tuple[int, ...]:
     """A case file's levels (a mesh family's), or (0,) when it cannot be read: building
     it then fails and is recorded like any bad case."""
-    from cases.mesh_file import CaseFileError
-    from cases.mesh_file import case_file_levels as levels_of
+    from femcheck.cases.mesh_file import CaseFileError
+    from femcheck.cases.mesh_file import case_file_levels as levels_of
 
     try:
         return levels_of(path)
@@ -215,7 +215,7 @@ def solve_all(
     """
     from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
-    from adapters.isolation import guarded_adapters
+    from femcheck.adapters.isolation import guarded_adapters
     from femcheck.backends import RunSlots, open_backend
 
     get_adapter = guarded_adapters(selection.timeout)  # a user's adapter is only met in children
@@ -296,7 +296,7 @@ def solve_all(
 def _probe_availability(names: list[str], executor) -> None:
     """Ask every registered adapter's available() at once, side by side: each may import
     its framework in a child process (remembered for the run, adapters.base)."""
-    from adapters import ADAPTERS, get_adapter
+    from femcheck.adapters import ADAPTERS, get_adapter
 
     def probe(name: str) -> None:
         try:
@@ -320,8 +320,8 @@ def _look_up(name, problem, selection, cache, get_adapter, versions: dict
              ) -> Solution | _Miss:
     """A skip, a failure to ask the adapter, or the cached Solution; else a _Miss.
     ``versions``: the run's framework versions per adapter, filled on first use."""
-    from adapters.isolation import AdapterCallFailed
-    from adapters.skips import skip_reason
+    from femcheck.adapters.isolation import AdapterCallFailed
+    from femcheck.adapters.skips import skip_reason
 
     case, level = problem.name, problem.level
     try:
@@ -428,7 +428,7 @@ def _error_norms(problem: Problem, u: np.ndarray, solution: Solution,
     when that is accurate, else ``reference.errors``' quadrature; ``shared`` holds the
     Problem's ``ExactSamples`` and the oracle's ``DifferenceNorms`` for every adapter."""
     from femcheck.norms_by_difference import DifferenceNorms
-    from reference.errors import ExactSamples, error_norms
+    from femcheck.reference.errors import ExactSamples, error_norms
 
     oracle_u = oracle.displacement if oracle is not None and oracle.ok else None
     cached = cache is not None and cache.enabled
@@ -461,7 +461,7 @@ def equilibrium_residual(problem: Problem, reactions: np.ndarray) -> float:
     The applied loads are the Problem's own (integrated by the oracle's load routine:
     loads are data, identical for every solver). Zero for a body in equilibrium.
     """
-    from reference import nodal_loads
+    from femcheck.reference import nodal_loads
 
     loads = nodal_loads(problem)
     scale = max(np.abs(loads).sum(), np.abs(reactions).sum())

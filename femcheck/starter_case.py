@@ -61,8 +61,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def write_starter_case(folder: Path) -> Path:
     """case.toml and plate_0..2.msh in ``folder``; FileExistsError if any of them exists."""
-    from cases.mesh_writer import write_gmsh
-    from cases.meshes import rectangle
+    from femcheck.cases.mesh_writer import write_gmsh
+    from femcheck.cases.meshes import rectangle
 
     case = folder / "case.toml"
     meshes = [folder / f"plate_{level}.msh" for level in range(3)]

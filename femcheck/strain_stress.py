@@ -19,10 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from contracts.geometry import signed_measures
-from contracts.problem import TENSOR_COMPONENTS, Material
-from reference.material import lame_parameters, plane_stress_lambda
-from reference.postprocess import displacement_gradients
+from femcheck.contracts.geometry import signed_measures
+from femcheck.contracts.problem import TENSOR_COMPONENTS, Material
+from femcheck.reference.material import lame_parameters, plane_stress_lambda
+from femcheck.reference.postprocess import displacement_gradients
 
 # (row, column) of each tensor component in a 3×3 tensor, per dimension
 _INDEX = {"xx": (0, 0), "yy": (1, 1), "zz": (2, 2), "yz": (1, 2), "xz": (0, 2), "xy": (0, 1)}

@@ -18,14 +18,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from contracts.checks import Check, Tolerance, compare_to_baseline, evaluate, tolerance
 from femcheck.check_records import CheckRecord
+from femcheck.contracts.checks import Check, Tolerance, compare_to_baseline, evaluate, tolerance
 from femcheck.convergence import asymptotic_order, observed_order
 from femcheck.oracle import ORACLE
 from femcheck.result_rows import ResultRow, group_rows
 
 if TYPE_CHECKING:
-    from cases.case_checks import CaseCheck
+    from femcheck.cases.case_checks import CaseCheck
 
 
 def oracle_tolerance(row: ResultRow, problem=None) -> tuple[float, str]:
@@ -85,7 +85,7 @@ def _declared_checks(rows: list[ResultRow],
                      orders: dict[str, list[CaseCheck]] | None = None) -> list[CheckRecord]:
     """The common checks, the built-in cases' own (``CASE_CHECKS``) and the orders a Problem
     declares itself (``orders`` by case label: a case file's [orders])."""
-    from cases.case_checks import CASE_CHECKS, COMMON_CHECKS
+    from femcheck.cases.case_checks import CASE_CHECKS, COMMON_CHECKS
 
     records = []
     for (case, adapter), group in group_rows(rows, "case", "adapter").items():
@@ -119,7 +119,7 @@ def _declared_checks(rows: list[ResultRow],
 def _problem_orders(runs) -> dict[str, list[CaseCheck]]:
     """Each case's ``Problem.expected_orders`` as order checks (the first level's Problem:
     a case's levels share its description)."""
-    from cases.case_checks import CaseCheck
+    from femcheck.cases.case_checks import CaseCheck
 
     orders: dict[str, list[CaseCheck]] = {}
     for run in runs:
@@ -162,7 +162,7 @@ def _baseline_checks(rows: list[ResultRow], root: Path, update: bool,
     largest nodal displacement of its own solution, so a probe that is zero by symmetry
     is not judged on round-off — and the floor scales with the problem's units.
     """
-    from cases.case_checks import BASELINE_QUANTITIES
+    from femcheck.cases.case_checks import BASELINE_QUANTITIES
 
     base = tolerance("baseline")
     records = []

@@ -12,11 +12,11 @@ Public API:
     lame_parameters, plane_stress_lambda, effective_lame
 """
 
-from reference.assembly import mass_matrix, partial_connection_matrices, stiffness_matrix
-from reference.errors import error_norms
-from reference.loads import external_force, nodal_loads
-from reference.material import effective_lame, lame_parameters, plane_stress_lambda
-from reference.solve import solve
+from femcheck.reference.assembly import mass_matrix, partial_connection_matrices, stiffness_matrix
+from femcheck.reference.errors import error_norms
+from femcheck.reference.loads import external_force, nodal_loads
+from femcheck.reference.material import effective_lame, lame_parameters, plane_stress_lambda
+from femcheck.reference.solve import solve
 
 __all__ = [
     "effective_lame",

@@ -18,11 +18,11 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from contracts.problem import Mesh, Problem
-from reference import elements, rod, simplex
-from reference.material import cross_section, effective_lame
-from reference.simplex import local_pairs
-from reference.sparsity import NodePairPattern, node_pair_pattern
+from femcheck.contracts.problem import Mesh, Problem
+from femcheck.reference import elements, rod, simplex
+from femcheck.reference.material import cross_section, effective_lame
+from femcheck.reference.simplex import local_pairs
+from femcheck.reference.sparsity import NodePairPattern, node_pair_pattern
 
 
 def element_dofs(cells: np.ndarray, dim: int) -> np.ndarray:

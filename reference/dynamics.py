@@ -29,13 +29,13 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.integrate import solve_ivp
 
-from contracts.dynamic_system import DynamicSystem, check_mass_kind, damping_constants
-from contracts.problem import Problem
-from contracts.validation import constrained_dofs
-from reference import constraints
-from reference.assembly import mass_matrix, partial_connection_matrices, stiffness_matrix
-from reference.loads import external_force
-from reference.material import effective_lame
+from femcheck.contracts.dynamic_system import DynamicSystem, check_mass_kind, damping_constants
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.validation import constrained_dofs
+from femcheck.reference import constraints
+from femcheck.reference.assembly import mass_matrix, partial_connection_matrices, stiffness_matrix
+from femcheck.reference.loads import external_force
+from femcheck.reference.material import effective_lame
 
 Method = Literal["implicit_euler", "explicit_euler", "ivp"]
 METHODS = ("implicit_euler", "explicit_euler", "ivp")

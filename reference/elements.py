@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from contracts.geometry import signed_measures
-from reference import rod, tetrahedron, triangle
+from femcheck.contracts.geometry import signed_measures
+from femcheck.reference import rod, tetrahedron, triangle
 
 _MODULES = {1: rod, 2: triangle, 3: tetrahedron}
 

@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from contracts.problem import Problem
-from reference import elements
-from reference.material import cross_section, effective_lame
-from reference.quadrature import simplex_rule
+from femcheck.contracts.problem import Problem
+from femcheck.reference import elements
+from femcheck.reference.material import cross_section, effective_lame
+from femcheck.reference.quadrature import simplex_rule
 
 CHUNK = 20_000  # elements per quadrature batch: bounds memory on large meshes
 

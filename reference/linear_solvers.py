@@ -12,7 +12,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from contracts.solution import SolverInfo
+from femcheck.contracts.solution import SolverInfo
 
 # A direct solve of a non-singular system leaves ~κ·1e-16; far above that, it did not solve
 # it (a numerically singular K, e.g. a body free to move rigidly, still factors).

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from contracts.problem import Problem, nodal_field
-from reference import simplex
-from reference.material import cross_section
+from femcheck.contracts.problem import Problem, nodal_field
+from femcheck.reference import simplex
+from femcheck.reference.material import cross_section
 
 
 def _integrate_p1(points: np.ndarray, simplices: np.ndarray, values: np.ndarray,

@@ -8,7 +8,7 @@ is the slides' thickness h in 2D, the bar's area A in 1D and 1 in 3D: it multipl
 
 from __future__ import annotations
 
-from contracts.problem import Material
+from femcheck.contracts.problem import Material
 
 
 def lame_parameters(E: float, nu: float) -> tuple[float, float]:

@@ -19,9 +19,9 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse.linalg as spla
 
-from contracts.problem import Problem
-from contracts.rigid_modes import free_rigid_body_motions
-from reference.dynamics import dynamic_system
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.rigid_modes import free_rigid_body_motions
+from femcheck.reference.dynamics import dynamic_system
 
 #: Above this many free dofs the dense damped eigenproblem (2n × 2n) is refused.
 DENSE_LIMIT = 3000

@@ -14,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from contracts.problem import Material
-from reference import elements
-from reference.material import cross_section, effective_lame
+from femcheck.contracts.problem import Material
+from femcheck.reference import elements
+from femcheck.reference.material import cross_section, effective_lame
 
 # (row, column) of each engineering strain component in the displacement gradient
 VOIGT_PAIRS = {

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from contracts.geometry import signed_measures
+from femcheck.contracts.geometry import signed_measures
 
 
 def gradients(points: np.ndarray, cells: np.ndarray, length: np.ndarray | None = None

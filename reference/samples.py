@@ -12,8 +12,8 @@ from itertools import permutations
 
 import numpy as np
 
-from contracts.geometry import boundary_facets, signed_measures
-from contracts.problem import Mesh
+from femcheck.contracts.geometry import boundary_facets, signed_measures
+from femcheck.contracts.problem import Mesh
 
 
 def _grid(shape: tuple[int, ...], lengths: tuple[float, ...]) -> np.ndarray:

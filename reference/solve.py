@@ -15,15 +15,15 @@ import pyamg
 import scipy
 import scipy.sparse as sp
 
-from contracts.problem import Problem
-from contracts.rigid_modes import rigid_body_modes
-from contracts.solution import Solution, peak_memory_mb
-from contracts.solver_choice import prefers_direct
-from contracts.validation import constrained_dofs
-from reference import constraints, postprocess
-from reference.assembly import stiffness_matrix
-from reference.linear_solvers import cg_amg_solve, direct_solve
-from reference.loads import external_force
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.rigid_modes import rigid_body_modes
+from femcheck.contracts.solution import Solution, peak_memory_mb
+from femcheck.contracts.solver_choice import prefers_direct
+from femcheck.contracts.validation import constrained_dofs
+from femcheck.reference import constraints, postprocess
+from femcheck.reference.assembly import stiffness_matrix
+from femcheck.reference.linear_solvers import cg_amg_solve, direct_solve
+from femcheck.reference.loads import external_force
 
 SOLVERS = ("auto", "superlu", "cg+pyamg-sa")
 DIRICHLET_METHODS = ("lagrange", "elimination")

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from reference.simplex import local_pairs
+from femcheck.reference.simplex import local_pairs
 
 #: Patterns kept (least recently used dropped first): a 384k-tetrahedron one is ~0.2 GB.
 CACHE_SIZE = 4

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from contracts.geometry import signed_measures
+from femcheck.contracts.geometry import signed_measures
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:

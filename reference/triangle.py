@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from contracts.geometry import signed_measures
+from femcheck.contracts.geometry import signed_measures
 
 
 def gradient_vectors(points: np.ndarray, cells: np.ndarray, delta: np.ndarray | None = None

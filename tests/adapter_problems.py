@@ -8,7 +8,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from contracts.problem import BodyForce, Dirichlet, Material, Mesh, PointLoad, Problem, Traction
+from femcheck.contracts.problem import (
+    BodyForce,
+    Dirichlet,
+    Material,
+    Mesh,
+    PointLoad,
+    Problem,
+    Traction,
+)
 
 
 def structured_triangles(nx: int, ny: int, length: float, height: float):

@@ -7,7 +7,7 @@ like.
 
 import numpy as np
 
-from adapters.skfem_adapter import SkfemAdapter
+from femcheck.adapters.skfem_adapter import SkfemAdapter
 
 
 class WrongPlaneModeAdapter(SkfemAdapter):
@@ -30,7 +30,7 @@ class CauchyStrainAdapter(SkfemAdapter):
     def solve(self, problem, options):
         from dataclasses import replace
 
-        from contracts.solution import LoadStep
+        from femcheck.contracts.solution import LoadStep
 
         linear = super().solve(replace(problem, material=replace(problem.material,
                                                                  law="linear"), load_steps=()),
@@ -61,7 +61,7 @@ class ShiftedAdapter(SkfemAdapter):
 # reject the result with a message naming the adapter and what was wrong, and go on.
 # They wrap the oracle (fast, no framework needed) and run through the real isolated path.
 
-from adapters.reference_adapter import ReferenceAdapter  # noqa: E402
+from femcheck.adapters.reference_adapter import ReferenceAdapter  # noqa: E402
 
 
 class _Broken(ReferenceAdapter):

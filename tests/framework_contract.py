@@ -31,9 +31,9 @@ from test_adapters_crosscheck import (
     test_cross_check_catches_plane_mode_confusion as plane_mode_caught,
 )
 
-from adapters import get_adapter
-from adapters.isolation import run_isolated
-from contracts.problem import Problem
+from femcheck.adapters import get_adapter
+from femcheck.adapters.isolation import run_isolated
+from femcheck.contracts.problem import Problem
 
 #: an adapter may restart its CG a few times (NGSolve's does, see its CG_RESTARTS)
 CG_ATTEMPTS = 5
@@ -54,7 +54,7 @@ def with_nodes_swapped(problem: Problem, first: int = 1, second: int = 2) -> Pro
     framework that silently renumbered nodes would hold (for the node-check negative tests)."""
     from dataclasses import replace
 
-    from contracts.problem import Mesh
+    from femcheck.contracts.problem import Mesh
 
     new_of_old = np.arange(problem.mesh.n_nodes)
     new_of_old[[first, second]] = [second, first]

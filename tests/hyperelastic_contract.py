@@ -20,11 +20,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import cases
-from adapters import get_adapter
-from adapters.skips import skip_reason
-from contracts.problem import Dirichlet, Material, Mesh, Problem
-from contracts.solution import Solution
+from femcheck import cases
+from femcheck.adapters import get_adapter
+from femcheck.adapters.skips import skip_reason
+from femcheck.contracts.problem import Dirichlet, Material, Mesh, Problem
+from femcheck.contracts.solution import Solution
 from femcheck.nonlinear_steps import diagnose_nonlinear, newton_tolerance, step_comparison
 
 #: the hyperelastic cases every framework solves: the default suite's three (coarse level)

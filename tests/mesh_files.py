@@ -5,7 +5,7 @@ from __future__ import annotations
 import meshio
 import numpy as np
 
-from cases import meshes
+from femcheck.cases import meshes
 
 
 def write_gmsh_rectangle(path, nx=6, ny=3):

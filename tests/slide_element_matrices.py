@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from contracts.problem import Material
-from reference import elements, rod
-from reference.material import cross_section, effective_lame
+from femcheck.contracts.problem import Material
+from femcheck.reference import elements, rod
+from femcheck.reference.material import cross_section, effective_lame
 
 
 def permutation_matrix(n_vertices: int, dim: int) -> np.ndarray:

@@ -13,10 +13,10 @@ from xml.etree import ElementTree
 import numpy as np
 import pytest
 
-import cases
-from contracts.solution import Solution, load_solution, save_solution
+from femcheck import cases
 from femcheck.admission import admit
 from femcheck.cli import EXIT_FAIL, main
+from femcheck.contracts.solution import Solution, load_solution, save_solution
 from femcheck.harness import run_suite
 from femcheck.runner import Selection
 
@@ -125,7 +125,7 @@ def square():
 
 @pytest.fixture(scope="module")
 def good(square):
-    from reference import solve
+    from femcheck.reference import solve
 
     return solve(square)
 

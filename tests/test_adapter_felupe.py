@@ -11,12 +11,12 @@ from test_adapters_crosscheck import problem_named, skip_unless_available
 
 skip_unless_available("felupe")
 
-from adapters import felupe_adapter  # noqa: E402 (after the skip: nothing to test without FElupe)
+from femcheck.adapters import felupe_adapter  # noqa: E402 (after the skip: nothing to test without FElupe)
 
 
 class TestFelupe(FrameworkContract):
     adapter, module = "felupe", "felupe"
-    mesh_builder = "adapters.felupe_adapter:felupe_mesh"
+    mesh_builder = "femcheck.adapters.felupe_adapter:felupe_mesh"
 
 
 class TestFelupeHyperelastic(HyperelasticContract):
@@ -94,8 +94,8 @@ def test_felupe_laws_are_the_oracles_energy_stress_and_tangent(law, dim):
     """ψ (less NeoHookeCompressible's constant 3μ/2), P and, in 3D, the tangent A_iJkL;
     in 2D the plane-strain ψ and the in-plane P (P's 33 entry is the out-of-plane stress,
     which plane strain leaves as a reaction)."""
-    from adapters.felupe_nonlinear import hyperelastic_law
-    from reference.nonlinear import energies
+    from femcheck.adapters.felupe_nonlinear import hyperelastic_law
+    from femcheck.reference.nonlinear import energies
 
     if law == "stvk":
         pytest.importorskip("tensortrax", reason="FElupe's StVK needs tensortrax")
@@ -121,7 +121,7 @@ def test_felupes_nearly_incompressible_neo_hooke_is_another_energy():
     2μ/3 it matches only to first order: here off by percents)."""
     import felupe
 
-    from reference.nonlinear import energies
+    from femcheck.reference.nonlinear import energies
 
     lam, mu = 1.7, 0.6
     H = _gradients(3)
@@ -135,8 +135,8 @@ def test_without_tensortrax_stvk_is_a_skip_naming_it(monkeypatch):
     StVK with that reason, and still solves Neo-Hookean."""
     import importlib.util
 
-    import cases
-    from adapters import get_adapter
+    from femcheck import cases
+    from femcheck.adapters import get_adapter
 
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec",

@@ -12,7 +12,7 @@ from framework_contract import FrameworkContract, moved_node
 from hyperelastic_contract import HyperelasticContract
 from test_adapters_crosscheck import problem_named, skip_unless_available
 
-from adapters import get_adapter
+from femcheck.adapters import get_adapter
 
 ADAPTER = "getfem"
 skip_unless_available(ADAPTER)
@@ -26,7 +26,7 @@ class TestGetfemContract(FrameworkContract):
 def test_node_order_mismatch_is_an_error_naming_the_node(key):
     import getfem as gf
 
-    from adapters.getfem_adapter import dof_map
+    from femcheck.adapters.getfem_adapter import dof_map
 
     problem = problem_named(key)
     mesh = gf.Mesh("ptND", problem.mesh.points.T, problem.mesh.cells.T)
@@ -102,7 +102,7 @@ def test_getfems_default_compressible_neo_hookean_is_not_ours(monkeypatch):
     user taking it for "the" compressible Neo-Hookean would) is caught at one cell."""
     from hyperelastic_contract import deformation_3d, one_cell_at
 
-    from adapters import getfem_nonlinear
+    from femcheck.adapters import getfem_nonlinear
 
     problem = one_cell_at(deformation_3d(), "neo_hookean")
     ours = get_adapter("reference").solve(problem, {}).strain_energy

@@ -26,7 +26,7 @@ from test_adapters_crosscheck import (
     skip_unless_available,
 )
 
-from adapters import get_adapter
+from femcheck.adapters import get_adapter
 
 ADAPTER = "kratos"
 skip_unless_available(ADAPTER)
@@ -66,7 +66,7 @@ def test_iterative_solves_start_from_zero_and_repeat_exactly(solver):
 
 @pytest.mark.parametrize("key", ["plate-strain", "box"])
 def test_node_order_mismatch_is_an_error_naming_the_node(key):
-    from adapters.kratos_adapter import dof_map, kratos, model_part
+    from femcheck.adapters.kratos_adapter import dof_map, kratos, model_part
 
     KM, _ = kratos()
     problem = problem_named(key)
@@ -87,7 +87,7 @@ def test_thick_plate_traction_uses_line_load_per_length():
 def test_tetrahedron_rule_of_order_2_is_only_accurate_to_1e_8():
     """The finding behind INTEGRATION_ORDER 3 in 3D: Kratos' 4-point tetrahedron rule has
     its points to 8 digits, so a linear body force on manufactured3d is 9e-9 off."""
-    from adapters import kratos_adapter
+    from femcheck.adapters import kratos_adapter
 
     key = "manufactured3d@0"
     reference = reference_solution(key)
@@ -124,9 +124,15 @@ class TestKratosHyperelastic(HyperelasticContract):
 def kratos_law_at(F: np.ndarray, law: str) -> tuple[float, float, float, float]:
     """(Kratos' STRAIN_ENERGY, ½ S:E from its PK2 stress and Green strain, the oracle's ψ,
     μ) at one cell deformed homogeneously by F."""
-    from adapters.kratos_adapter import KratosSystem, dof_map, kratos, linear_solver, model_part
-    from adapters.kratos_nonlinear import TOTAL_LAGRANGIAN, hyperelastic_law, set_state
-    from adapters.lame import lame_parameters
+    from femcheck.adapters.kratos_adapter import (
+        KratosSystem,
+        dof_map,
+        kratos,
+        linear_solver,
+        model_part,
+    )
+    from femcheck.adapters.kratos_nonlinear import TOTAL_LAGRANGIAN, hyperelastic_law, set_state
+    from femcheck.adapters.lame import lame_parameters
 
     if law not in get_adapter(ADAPTER).capabilities:
         pytest.skip("Kratos' ConstitutiveLawsApplication is not installed")

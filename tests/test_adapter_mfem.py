@@ -14,14 +14,14 @@ skip_unless_available(ADAPTER)
 
 class TestMfemContract(FrameworkContract):
     adapter, module = ADAPTER, "mfem"
-    mesh_builder = "adapters.mfem_adapter:mfem_mesh"
+    mesh_builder = "femcheck.adapters.mfem_adapter:mfem_mesh"
 
 
 @pytest.mark.parametrize("key", ["plate-strain", "box"])
 def test_node_order_mismatch_is_an_error_naming_the_node(key):
     import mfem.ser as mfem
 
-    from adapters.mfem_adapter import mfem_mesh, vertex_dofs
+    from femcheck.adapters.mfem_adapter import mfem_mesh, vertex_dofs
 
     problem = problem_named(key)
     mesh, _ = mfem_mesh(problem)
@@ -34,7 +34,7 @@ def test_node_order_mismatch_is_an_error_naming_the_node(key):
 
 def test_iterative_solver_reports_failure_when_it_cannot_converge():
     """Negative: CG capped at 2 iterations must say it failed, not return a wrong answer."""
-    from adapters import get_adapter
+    from femcheck.adapters import get_adapter
 
     solution = get_adapter(ADAPTER).solve(problem_named("box"),
                                           {"solver": "iterative", "maxiter": 2})
@@ -55,8 +55,8 @@ def test_mfems_own_neo_hookean_model_is_another_law():
     import mfem.ser as mfem
     import numpy as np
 
-    from adapters import get_adapter
-    from adapters.lame import lame_parameters
+    from femcheck.adapters import get_adapter
+    from femcheck.adapters.lame import lame_parameters
 
     F = deformation_3d()
     problem = one_cell_at(F, "neo_hookean")

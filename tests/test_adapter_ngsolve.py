@@ -10,12 +10,12 @@ from test_adapters_crosscheck import problem_named, skip_unless_available
 
 skip_unless_available("ngsolve")
 
-from adapters import ngsolve_adapter  # noqa: E402 (after the skip: nothing to test without NGSolve)
+from femcheck.adapters import ngsolve_adapter  # noqa: E402 (after the skip: nothing to test without NGSolve)
 
 
 class TestNgsolve(FrameworkContract):
     adapter, module = "ngsolve", "ngsolve"
-    mesh_builder = "adapters.ngsolve_adapter:netgen_mesh"
+    mesh_builder = "femcheck.adapters.ngsolve_adapter:netgen_mesh"
 
 
 def test_dirichlet_regions_must_match_the_problem():

@@ -11,12 +11,12 @@ from test_adapters_crosscheck import problem_named, skip_unless_available
 
 skip_unless_available("nutils")
 
-from adapters import get_adapter, nutils_adapter  # noqa: E402 (after the skip: nothing to test without Nutils)
+from femcheck.adapters import get_adapter, nutils_adapter  # noqa: E402 (after the skip: nothing to test without Nutils)
 
 
 class TestNutils(FrameworkContract):
     adapter, module = "nutils", "nutils"
-    mesh_builder = "adapters.nutils_adapter:nutils_topology"
+    mesh_builder = "femcheck.adapters.nutils_adapter:nutils_topology"
 
 
 class TestNutilsHyperelastic(HyperelasticContract):
@@ -34,7 +34,7 @@ def test_boundary_groups_are_element_edge_pairs_without_the_opposite_vertex():
 def test_a_facet_that_is_not_a_mesh_facet_is_an_error_naming_the_group():
     from dataclasses import replace
 
-    from contracts.problem import Mesh
+    from femcheck.contracts.problem import Mesh
 
     problem = problem_named("plate-stress")
     boundaries = {**problem.mesh.boundaries, "right": np.array([[0, 6]])}
@@ -56,7 +56,7 @@ def test_a_moved_vertex_is_an_error_naming_the_node():
     moved by 1e-9 is not the Problem's."""
     from dataclasses import replace
 
-    from contracts.problem import Mesh
+    from femcheck.contracts.problem import Mesh
 
     problem = problem_named("plate-stress")
     points = problem.mesh.points.copy()

@@ -12,7 +12,7 @@ from framework_contract import FrameworkContract, moved_node
 from hyperelastic_contract import HyperelasticContract
 from test_adapters_crosscheck import problem_named, skip_unless_available
 
-from adapters import get_adapter
+from femcheck.adapters import get_adapter
 
 ADAPTER = "sfepy"
 skip_unless_available(ADAPTER)
@@ -37,7 +37,7 @@ class TestSfepyContract(FrameworkContract):
 
 @pytest.mark.parametrize("key", ["plate-strain", "box"])
 def test_node_order_mismatch_is_an_error_naming_the_node(key):
-    from adapters.sfepy_adapter import SfepyModel, dof_map
+    from femcheck.adapters.sfepy_adapter import SfepyModel, dof_map
 
     problem = problem_named(key)
     field = SfepyModel(problem).field
@@ -48,7 +48,7 @@ def test_node_order_mismatch_is_an_error_naming_the_node(key):
 
 def test_a_stiffness_in_another_dof_order_is_refused():
     """Negative: K with two nodes' dofs swapped no longer annihilates a rigid rotation."""
-    from adapters.sfepy_adapter import SfepyModel, check_dof_order
+    from femcheck.adapters.sfepy_adapter import SfepyModel, check_dof_order
 
     problem = problem_named("box")
     K = SfepyModel(problem).stiffness()
@@ -70,7 +70,7 @@ def test_a_group_whose_vertices_span_more_facets_is_refused():
     broken = replace(problem, mesh=replace(problem.mesh, boundaries=trimmed))
     if traction:
         broken = replace(broken, tractions=traction)
-    from adapters.sfepy_adapter import SfepyModel
+    from femcheck.adapters.sfepy_adapter import SfepyModel
 
     with pytest.raises(ValueError, match=f"boundary group {group!r} holds"):
         SfepyModel(broken).region(group)
@@ -97,8 +97,8 @@ def test_tl_stress_and_modulus_are_the_oracles_first_piola_and_tangent(law, dim)
     dw_he_rtm assembles), at random large deformations. Independent derivations of one
     formula in double precision: 1e-12 relative to the largest entry (entries of order
     one)."""
-    from adapters.sfepy_nonlinear import stress_and_modulus
-    from reference.nonlinear import energies
+    from femcheck.adapters.sfepy_nonlinear import stress_and_modulus
+    from femcheck.reference.nonlinear import energies
 
     lam, mu = 1.7, 0.6
     H = 0.3 * np.random.default_rng(11).uniform(-1.0, 1.0, (7, dim, dim))

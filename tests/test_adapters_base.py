@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 from adapter_problems import box, plate
 
-from adapters import ADAPTERS, get_adapter
-from adapters.lame import lame_parameters
-from adapters.mesh_maps import locate_facets
-from contracts.problem import Material
-from contracts.rigid_modes import rigid_body_modes
-from contracts.solution import Solution, SolverInfo, load_solution, save_solution
+from femcheck.adapters import ADAPTERS, get_adapter
+from femcheck.adapters.lame import lame_parameters
+from femcheck.adapters.mesh_maps import locate_facets
+from femcheck.contracts.problem import Material
+from femcheck.contracts.rigid_modes import rigid_body_modes
+from femcheck.contracts.solution import Solution, SolverInfo, load_solution, save_solution
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -81,7 +81,7 @@ def test_locate_facets_ignores_orientation_and_names_a_foreign_facet():
 
 def test_rigid_body_modes_have_zero_strain_energy():
     problem = box(2)
-    from adapters.skfem_adapter import assemble
+    from femcheck.adapters.skfem_adapter import assemble
 
     system = assemble(problem)
     modes = np.zeros((problem.n_dofs, 6))
@@ -103,7 +103,7 @@ def test_solution_round_trips_through_a_file(tmp_path):
 
 @pytest.mark.fenicsx
 def test_fenicsx_jit_cache_is_inside_the_repository():
-    from adapters.fenicsx import compat
+    from femcheck.adapters.fenicsx import compat
 
     get_adapter("fenicsx").solve(plate(), {"solver": "direct"})
     assert compat.JIT_CACHE_DIR == REPO / ".cache" / "fenicsx"
@@ -115,7 +115,7 @@ def test_fenicsx_jit_cache_is_inside_the_repository():
 def test_auto_picks_the_same_kind_of_solver_in_every_adapter_and_the_oracle(dim, n_dofs):
     # one threshold (contracts.solver_choice): the oracle used to go iterative from 100k
     # (2D) / 20k (3D) dofs while the adapters stayed direct up to 200k / 30k
-    from reference.solve import _choose_solver
+    from femcheck.reference.solve import _choose_solver
 
     direct = n_dofs <= {2: 200_000, 3: 30_000}[dim]
     oracle = _choose_solver("auto", "elimination", n_dofs, dim)

@@ -14,9 +14,9 @@ import pytest
 import scipy.sparse.linalg as spla
 from adapter_problems import box, permuted, plate
 
-from adapters import get_adapter
-from contracts.problem import Problem
-from contracts.solution import Solution
+from femcheck.adapters import get_adapter
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.solution import Solution
 from femcheck.roundoff import roundoff_tolerance
 
 ROUND_OFF = 1e-10  # identical discretisation + direct solve: only round-off differs
@@ -36,7 +36,7 @@ def problem_keys() -> list:
     suite level (a case needing parameters, or an unimportable cases/, is a skip)."""
     keys = [pytest.param(key, id=key) for key in sorted(HAND_BUILT)]
     try:
-        import cases
+        from femcheck import cases
 
         registry = cases.CASES
     except Exception as error:  # cases/ is written concurrently; say why nothing ran
@@ -54,7 +54,7 @@ def problem_keys() -> list:
 def problem_named(key: str) -> Problem:
     if key in HAND_BUILT:
         return HAND_BUILT[key]()
-    import cases
+    from femcheck import cases
 
     name, level = key.rsplit("@", 1)
     return cases.build(name, int(level))
@@ -138,7 +138,7 @@ def iterative_bounds(problem: Problem, displacement: np.ndarray, reference: np.n
     """
     import skfem
 
-    from adapters.skfem_adapter import assemble
+    from femcheck.adapters.skfem_adapter import assemble
 
     system = assemble(problem)
     K, b, _, free = skfem.condense(system.K, system.f, x=system.prescribed, D=system.constrained)

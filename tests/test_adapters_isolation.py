@@ -10,9 +10,9 @@ import time
 import numpy as np
 import pytest
 
-from adapters import get_adapter
-from adapters.isolation import run_isolated
-from adapters.skfem_adapter import SkfemAdapter
+from femcheck.adapters import get_adapter
+from femcheck.adapters.isolation import run_isolated
+from femcheck.adapters.skfem_adapter import SkfemAdapter
 
 # This module is imported by isolated children (for its broken adapters), where tests/ is
 # not on sys.path: the Problem factory is imported through the repository root instead.
@@ -112,12 +112,12 @@ def test_a_diverged_ksp_is_a_failed_solution_with_the_reason():
 
 
 def build_from_spec(spec: dict):
-    from contracts.problem import build_problem
+    from femcheck.contracts.problem import build_problem
 
     return build_problem(spec)
 
 
-CANTILEVER3D = {"factory": "cases:build", "args": ["cantilever3d", 0], "kwargs": {}}
+CANTILEVER3D = {"factory": "femcheck.cases:build", "args": ["cantilever3d", 0], "kwargs": {}}
 
 
 @pytest.mark.fenicsx
@@ -148,7 +148,7 @@ def test_a_hang_under_mpirun_is_killed_with_all_its_ranks():
 
 
 def test_children_do_not_inherit_the_parents_mpi_job():
-    from adapters.isolation import child_environment
+    from femcheck.adapters.isolation import child_environment
 
     parent = {"PATH": "/usr/bin", "OMPI_COMM_WORLD_RANK": "0", "PMIX_RANK": "0",
               "OMPI_MCA_ess": "singleton", "OMPI_MCA_btl": "self,vader",

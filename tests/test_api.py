@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from contracts.validation import ProblemError
 from femcheck import api
+from femcheck.contracts.validation import ProblemError
 
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "examples" / "python" / "plate_tension.py"

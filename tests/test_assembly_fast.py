@@ -15,11 +15,11 @@ import pytest
 import scipy.sparse as sp
 from slide_element_matrices import connection_matrices, element_stiffness
 
-from cases.meshes import box
-from contracts.problem import Material, Mesh, Problem
-from reference import assembly, elements, simplex, sparsity
-from reference.material import cross_section
-from reference.samples import box_mesh, interval_mesh, rectangle_mesh
+from femcheck.cases.meshes import box
+from femcheck.contracts.problem import Material, Mesh, Problem
+from femcheck.reference import assembly, elements, simplex, sparsity
+from femcheck.reference.material import cross_section
+from femcheck.reference.samples import box_mesh, interval_mesh, rectangle_mesh
 
 # Both sides sum the same products in different orders, from gradients computed by
 # different (algebraically equal) formulas: rounding only, ~1e-15 of the largest entry.

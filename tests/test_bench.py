@@ -14,13 +14,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import cases
-from adapters.reference_adapter import ReferenceAdapter
+from femcheck import cases
+from femcheck.adapters.reference_adapter import ReferenceAdapter
 from femcheck.cli import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, main
+from femcheck.reference import solve
+from femcheck.reference.errors import error_norms
 from femcheck.work_precision.cost_fits import cost_to_reach, fastest_to_target, scaling_exponent
 from femcheck.work_precision.tables import fastest_table, scaling_table
-from reference import solve
-from reference.errors import error_norms
 
 # exact power laws fitted by least squares in log-log: only round-off in the logarithms
 EXACT_FIT = 1e-12

@@ -6,9 +6,9 @@ import dataclasses
 
 import numpy as np
 
-import cases
-from contracts.solution import Solution, SolverInfo, load_solution, save_solution
+from femcheck import cases
 from femcheck.cache import ResultCache, solve_key
+from femcheck.contracts.solution import Solution, SolverInfo, load_solution, save_solution
 
 VERSIONS = {"scikit-fem": "12.0.2", "numpy": "1.24.2"}
 
@@ -85,7 +85,7 @@ def test_peak_memory_of_a_child_is_its_own_not_its_parents():
     ballast[::4096] += 1.0  # touch every page
     child = subprocess.run([sys.executable, "-c", "from contracts.solution import peak_memory_mb; "
                             "print(peak_memory_mb())"], capture_output=True, text=True, check=True)
-    from contracts.solution import peak_memory_mb
+    from femcheck.contracts.solution import peak_memory_mb
 
     assert peak_memory_mb() > 80
     # a bare interpreter with numpy needs ~30-60 MiB: far below the parent's peak

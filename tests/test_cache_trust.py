@@ -98,8 +98,7 @@ def test_a_replaced_mesh_file_with_another_node_count_is_solved_again(tmp_path):
 
 
 def test_a_mesh_file_with_moved_nodes_is_solved_again(tmp_path):
-    import cases.mesh_file
-    import reference
+    from femcheck import cases, reference
 
     case_file = _write_case(tmp_path)
     _run_case_file(tmp_path, case_file)
@@ -119,7 +118,7 @@ def test_a_mesh_file_with_moved_nodes_is_solved_again(tmp_path):
 
 
 USER_ADAPTER = """\
-from adapters.reference_adapter import ReferenceAdapter
+from femcheck.adapters.reference_adapter import ReferenceAdapter
 
 FACTOR = {factor}
 
@@ -157,8 +156,9 @@ def test_an_edited_user_adapter_module_is_solved_again_and_fails(tmp_path, monke
 
 def test_an_edited_project_module_the_child_imported_invalidates_its_results(tmp_path, monkeypatch):
     # contracts/validation.py was outside the old code hash; the child's manifest lists it
-    import contracts.validation
     import femcheck.cache
+    import femcheck.contracts.validation
+    from femcheck import contracts
 
     case_file = _write_case(tmp_path)
     _run_case_file(tmp_path, case_file, adapters=("reference",))
@@ -174,7 +174,7 @@ def test_an_edited_project_module_the_child_imported_invalidates_its_results(tmp
 
 
 def test_an_upgraded_framework_invalidates_its_results(tmp_path, monkeypatch):
-    import adapters.base
+    from femcheck import adapters
 
     case_file = _write_case(tmp_path)
     _run_case_file(tmp_path, case_file)
@@ -189,7 +189,7 @@ def test_an_upgraded_framework_invalidates_its_results(tmp_path, monkeypatch):
 def test_adapters_report_the_versions_of_their_frameworks_before_solving():
     import importlib.metadata
 
-    from adapters import get_adapter
+    from femcheck.adapters import get_adapter
 
     version = importlib.metadata.version
     assert get_adapter("skfem").framework_versions()["scikit-fem"] == version("scikit-fem")
@@ -212,7 +212,7 @@ def test_tampered_error_norms_are_recomputed_not_used(tmp_path):
 
 
 def test_a_tampered_cached_solution_is_solved_again(tmp_path):
-    from contracts.solution import load_solution, save_solution
+    from femcheck.contracts.solution import load_solution, save_solution
 
     run = dict(cases=["square"], levels=[0], adapters=["reference", "skfem"])
     _run(tmp_path, **run)
@@ -228,7 +228,7 @@ def test_a_tampered_cached_solution_is_solved_again(tmp_path):
 WRITER = """\
 import sys
 import numpy as np
-from contracts.solution import Solution, load_solution, save_solution
+from femcheck.contracts.solution import Solution, load_solution, save_solution
 
 path, writer, n_writes = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 failures = 0
@@ -283,7 +283,7 @@ def test_plots_are_cached_in_the_chosen_cache_dir_and_not_without_a_cache(tmp_pa
 
 
 def test_the_child_lists_project_and_user_modules_but_no_installed_package(tmp_path):
-    from contracts.sources import imported_sources
+    from femcheck.contracts.sources import imported_sources
 
     user = tmp_path / "user_case_factory.py"
     user.write_text("VALUE = 1\n")
@@ -291,7 +291,7 @@ def test_the_child_lists_project_and_user_modules_but_no_installed_package(tmp_p
         import json, sys
         sys.path.insert(0, {str(tmp_path)!r})
         import numpy, scipy.sparse, user_case_factory
-        from contracts.sources import imported_sources
+        from femcheck.contracts.sources import imported_sources
         print(json.dumps(imported_sources()))""")], capture_output=True, text=True, check=True)
     manifest = json.loads(child.stdout)
     assert str(user.resolve()) in manifest
@@ -303,7 +303,7 @@ def test_the_child_lists_project_and_user_modules_but_no_installed_package(tmp_p
 def test_the_norms_key_covers_the_oracles_displacement():
     """A framework's norms may be derived from its difference to the oracle
     (femcheck.norms_by_difference): another oracle displacement is another key."""
-    import cases
+    from femcheck import cases
     from femcheck.cache import norms_key
 
     problem = cases.build("manufactured2d", 0)
@@ -317,7 +317,7 @@ def test_the_norms_key_covers_the_oracles_displacement():
 def test_framework_versions_are_read_once_per_run_and_anew_by_the_next(tmp_path, monkeypatch):
     """Part of every cache key, but one dpkg-query per Debian package: read once per run
     (a run is one snapshot of what is installed), and again by the next run."""
-    from adapters.skfem_adapter import SkfemAdapter
+    from femcheck.adapters.skfem_adapter import SkfemAdapter
 
     calls = []
     real = SkfemAdapter.framework_versions

@@ -22,9 +22,9 @@ import numpy as np
 import pytest
 from mesh_files import write_gmsh_rectangle
 
-import cases
-from cases import meshes
-from cases.registry import CaseError
+from femcheck import cases
+from femcheck.cases import meshes
+from femcheck.cases.registry import CaseError
 
 VALID = {
     "mesh": "plate.msh", "E": 200.0, "nu": 0.25, "plane": "stress", "thickness": 0.5,

@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 from mesh_files import write_gmsh_rectangle
 
-import cases
-from cases.cantilever import timoshenko_displacement
-from cases.mesh_file import CaseFileError
-from cases.registry import CaseError
-from contracts.reference_values import ReferenceValue
+from femcheck import cases
 from femcheck.cache import content_digest
+from femcheck.cases.cantilever import timoshenko_displacement
+from femcheck.cases.mesh_file import CaseFileError
+from femcheck.cases.registry import CaseError
+from femcheck.contracts.reference_values import ReferenceValue
 from femcheck.published_checks import published_checks
+from femcheck.reference import nodal_loads
 from femcheck.runner import CaseLevel, Selection, planned_runs
-from reference import nodal_loads
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 PLATE = {"E": 200.0, "nu": 0.25, "plane": "stress", "thickness": 0.5,

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-import cases
+from femcheck import cases
 from femcheck.cli import main
 
 BEAM = Path(__file__).resolve().parents[1] / "examples" / "timoshenko_cantilever"

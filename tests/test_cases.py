@@ -16,14 +16,14 @@ import numpy as np
 import pytest
 from mesh_files import write_gmsh_rectangle
 
-import cases
-from cases import meshes
-from cases.cantilever import tip_deflection
-from cases.elasticity import lame, stress
-from cases.manufactured import sine_body_force
-from contracts.geometry import boundary_facets, signed_measures
-from contracts.problem import Problem
-from contracts.validation import validate
+from femcheck import cases
+from femcheck.cases import meshes
+from femcheck.cases.cantilever import tip_deflection
+from femcheck.cases.elasticity import lame, stress
+from femcheck.cases.manufactured import sine_body_force
+from femcheck.contracts.geometry import boundary_facets, signed_measures
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.validation import validate
 
 BUILT_IN = [info.name for info in cases.list_cases() if not info.required]
 

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from contracts.checks import (
+from femcheck.contracts.checks import (
     DEFAULT_TOLERANCES,
     Check,
     Tolerance,

@@ -10,9 +10,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import cases
-from contracts.problem import build_problem, validated_by_parent
-from contracts.validation import RigidBodyMotion, validate
+from femcheck import cases
+from femcheck.contracts.problem import build_problem, validated_by_parent
+from femcheck.contracts.validation import RigidBodyMotion, validate
 from femcheck.runner import child_spec, file_spec, problem_spec
 
 

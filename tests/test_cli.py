@@ -147,7 +147,7 @@ def test_a_case_loaded_from_a_mesh_file_runs_through_every_adapter(tmp_path):
     rows = pd.read_csv(tmp_path / "report" / "results.csv")
     assert set(rows["case"]) == {"plate"}
     assert set(rows["status"]) == {"ok"}
-    from adapters import ADAPTERS, get_adapter
+    from femcheck.adapters import ADAPTERS, get_adapter
 
     # every available adapter (the optional frameworks too, where installed)
     assert set(rows["adapter"]) == {name for name in ADAPTERS if get_adapter(name).available()[0]}
@@ -163,8 +163,7 @@ def test_the_cli_builds_each_case_file_and_coarsest_level_once(tmp_path, monkeyp
     rebuild their own from the spec); finer levels are built by the run."""
     from pathlib import Path
 
-    import cases
-    import cases.mesh_file
+    from femcheck import cases
 
     built = []
 

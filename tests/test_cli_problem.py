@@ -19,7 +19,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from contracts.reference_values import ReferenceValue
+from femcheck.contracts.reference_values import ReferenceValue
 from {module} import exact_displacement, plate
 
 
@@ -40,6 +40,21 @@ def factories(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.syspath_prepend(str(tmp_path))
     return module
+
+
+def test_a_factory_may_be_called_cases_now_that_femchecks_floors_are_under_its_name(
+        tmp_path, monkeypatch):
+    """femcheck claims no top-level ``cases``, ``reference``, ``adapters`` or ``contracts``:
+    a user's own ``cases.py`` is the one imported, in the harness and in every child."""
+    (tmp_path / "cases.py").write_text(EXAMPLE.read_text())
+    (tmp_path / "reference").mkdir()  # a user's folder of the oracle's name: not femcheck's
+    (tmp_path / "reference" / "__init__.py").write_text("raise RuntimeError('not femcheck')\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(__import__("sys").modules, "cases", raising=False)
+    assert run(tmp_path, "--problem", "cases:plate", "--adapters", "reference,skfem") == 0
+    rows = json.loads((tmp_path / "report" / "results.json").read_text())
+    assert {(r["adapter"], r["status"]) for r in rows} == {("reference", "ok"), ("skfem", "ok")}
 
 
 def run(tmp_path: Path, *arguments: str) -> int:

@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from contracts.problem import Dirichlet, Material, Mesh, Probe, Problem
-from contracts.solution import Solution, failed
 from femcheck.compare import (
     compare_fields,
     compare_solutions,
     max_norm_relative_difference,
     relative_difference,
 )
+from femcheck.contracts.problem import Dirichlet, Material, Mesh, Probe, Problem
+from femcheck.contracts.solution import Solution, failed
 
 # Exact arithmetic on these small hand-made fields: only float round-off remains.
 ROUNDOFF = 1e-14

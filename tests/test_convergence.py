@@ -17,10 +17,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import cases
-from cases.cantilever import tip_deflection
-from reference import solve
-from reference.errors import error_norms
+from femcheck import cases
+from femcheck.cases.cantilever import tip_deflection
+from femcheck.reference import solve
+from femcheck.reference.errors import error_norms
 
 
 def observed_order(h: list[float], e: list[float]) -> float:

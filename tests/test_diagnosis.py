@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg
 
-from contracts.problem import Dirichlet, Material, Mesh, Problem, Traction
-from contracts.rigid_modes import rigid_body_modes
+from femcheck.contracts.problem import Dirichlet, Material, Mesh, Problem, Traction
+from femcheck.contracts.rigid_modes import rigid_body_modes
 from femcheck.diagnosis import diagnose
 
 LENGTH, DEPTH, LOAD, E, NU = 10.0, 2.0, 1.0, 1000.0, 0.3

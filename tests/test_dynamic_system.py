@@ -7,12 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import cases
-from adapters.base import Adapter, shift_invert_frequencies
-from adapters.matrices import assemble_matrices, assembles_matrices, matrix_adapter
-from contracts.dynamic_system import DynamicSystem, damping_constants
-from reference.dynamics import dynamic_system
-from reference.modes import natural_frequencies
+from femcheck import cases
+from femcheck.adapters.base import Adapter, shift_invert_frequencies
+from femcheck.adapters.matrices import assemble_matrices, assembles_matrices, matrix_adapter
+from femcheck.contracts.dynamic_system import DynamicSystem, damping_constants
+from femcheck.reference.dynamics import dynamic_system
+from femcheck.reference.modes import natural_frequencies
 
 
 class StaticOnly(Adapter):

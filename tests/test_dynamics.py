@@ -17,19 +17,18 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-import cases
-import reference
-from cases.dynamic_scenes import damping_of, load_schedule_of
-from contracts.rigid_modes import rigid_body_modes
-from contracts.validation import constrained_dofs
-from reference.dynamics import (
+from femcheck import cases, reference
+from femcheck.cases.dynamic_scenes import damping_of, load_schedule_of
+from femcheck.contracts.rigid_modes import rigid_body_modes
+from femcheck.contracts.validation import constrained_dofs
+from femcheck.reference.dynamics import (
     damping_matrix,
     dynamic_system,
     explicit_euler_critical_step,
     first_order_rhs,
     simulate,
 )
-from reference.modes import damped_eigenvalues, natural_frequencies
+from femcheck.reference.modes import damped_eigenvalues, natural_frequencies
 
 E, C_VISCOUS = 30.0, 20.0  # the slides' E and c (slide 42)
 

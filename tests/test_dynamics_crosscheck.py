@@ -16,13 +16,13 @@ import numpy as np
 import pytest
 from adapter_problems import box, permuted, plate
 
-import cases
-from adapters import get_adapter
-from adapters.base import shift_invert_frequencies
-from adapters.matrices import assemble_matrices, matrix_frameworks
-from cases.dynamic_scenes import CANTILEVER_BETA_L
-from contracts.problem import Material, Mesh, Problem
+from femcheck import cases
+from femcheck.adapters import get_adapter
+from femcheck.adapters.base import shift_invert_frequencies
+from femcheck.adapters.matrices import assemble_matrices, matrix_frameworks
+from femcheck.cases.dynamic_scenes import CANTILEVER_BETA_L
 from femcheck.compare import max_norm_relative_difference
+from femcheck.contracts.problem import Material, Mesh, Problem
 from femcheck.dynamics_crosscheck.frequencies import frequency_table
 from femcheck.dynamics_crosscheck.integration import simulate_matrices
 from femcheck.dynamics_crosscheck.matrix_comparison import matrix_comparison
@@ -115,7 +115,7 @@ def test_the_matrix_stepper_is_the_oracles_implicit_euler(name):
 
 
 def test_the_matrix_stepper_is_the_oracles_explicit_euler():
-    from reference.dynamics import simulate
+    from femcheck.reference.dynamics import simulate
 
     s = scene("report5_block")
     matrices = matrices_of("reference", "report5_block")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cases.expressions import ExpressionError, parse_expression
+from femcheck.cases.expressions import ExpressionError, parse_expression
 
 POINTS = np.array([[0.3, 0.7, 1.1], [1.2, -0.4, 0.5], [2.0, 0.1, -0.3]])
 

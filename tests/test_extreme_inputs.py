@@ -16,9 +16,9 @@ import re
 import numpy as np
 import pytest
 
-import cases
-from cases.registry import CaseError, positive
-from contracts.validation import InvalidLoad, InvalidMaterial, usable_E_range
+from femcheck import cases
+from femcheck.cases.registry import CaseError, positive
+from femcheck.contracts.validation import InvalidLoad, InvalidMaterial, usable_E_range
 
 
 @pytest.mark.parametrize("name,params,culprit", [
@@ -97,7 +97,7 @@ def test_extreme_E_inside_the_range_solves_to_the_scaled_answer(where):
     # numbers). Finite, correctly scaled answers show the accepted range is usable. The
     # range counts the load-driven scales; this case's clamp values (∝ 1/E) narrow it by
     # about 1e4 at the low end, hence 1e6 inside each end.
-    from reference import solve
+    from femcheck.reference import solve
 
     nominal = cases.build("cantilever", 1)
     low, high = usable_E_range(nominal)

@@ -23,8 +23,8 @@ from test_dynamics_crosscheck import (
     scene,
 )
 
-from adapters import get_adapter
-from adapters.matrices import assemble_matrices, matrix_frameworks
+from femcheck.adapters import get_adapter
+from femcheck.adapters.matrices import assemble_matrices, matrix_frameworks
 from femcheck.compare import max_norm_relative_difference
 from femcheck.dynamics_crosscheck.matrix_comparison import matrix_comparison
 from femcheck.dynamics_crosscheck.scenes import SCENES

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from hyperelastic_contract import problem_and_oracle
 
-import cases
-from adapters.assembled_system import linear_system
-from adapters.hyperelastic_newton import (
+from femcheck import cases
+from femcheck.adapters.assembled_system import linear_system
+from femcheck.adapters.hyperelastic_newton import (
     MAX_ITERATIONS,
     HyperelasticForms,
     min_jacobian,
@@ -20,10 +20,10 @@ from adapters.hyperelastic_newton import (
     newton_stopped,
     timed_hyperelastic_solve,
 )
-from adapters.lame import lame_parameters
+from femcheck.adapters.lame import lame_parameters
 from femcheck.nonlinear_steps import step_comparison
-from reference.loads import external_force
-from reference.nonlinear import hyperelastic_body
+from femcheck.reference.loads import external_force
+from femcheck.reference.nonlinear import hyperelastic_body
 
 
 def oracle_forms(problem, tangent_scale: float = 1.0, force_scale: float = 1.0):

@@ -10,7 +10,7 @@ from xml.etree import ElementTree
 
 import pytest
 
-from adapters.reference_adapter import ReferenceAdapter
+from femcheck.adapters.reference_adapter import ReferenceAdapter
 from femcheck.harness import run_suite
 from femcheck.junit_xml import JunitCase, write_junit_file
 from femcheck.runner import Selection

@@ -35,6 +35,15 @@ UPPER = ("femcheck.work_precision", "femcheck.stress", "femcheck.dynamics_crossc
 SUBPACKAGES = ("femcheck.work_precision", "femcheck.stress", "femcheck.dynamics_crosscheck")
 
 
+def floor_name(target: str) -> str:
+    """``femcheck.cases.registry`` is the floor module ``cases.registry`` (the floors are
+    installed under femcheck's namespace but are folders of their own)."""
+    head, _, rest = target.removeprefix("femcheck.").partition(".")
+    if target.startswith("femcheck.") and head in MAY_IMPORT:
+        return ".".join(filter(None, [head, rest]))
+    return target
+
+
 def module_name(path: Path) -> str:
     parts = path.relative_to(ROOT).with_suffix("").parts
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
@@ -52,15 +61,15 @@ def import_lines(name: str, path: Path, known: set[str]) -> dict[str, int]:
     found: dict[str, int] = {}
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
-            targets = [alias.name for alias in node.names]
+            targets = [floor_name(alias.name) for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:
                 anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
                 base = ".".join(anchor + ([base] if base else []))
             # "from a import b" imports module a.b if there is one, else the name b of a
-            targets = [f"{base}.{alias.name}" if f"{base}.{alias.name}" in known else base
-                       for alias in node.names]
+            targets = [floor_name(f"{base}.{alias.name}") if floor_name(f"{base}.{alias.name}")
+                       in known else floor_name(base) for alias in node.names]
         else:
             continue
         for target in targets:

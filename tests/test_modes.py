@@ -25,11 +25,10 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 
-import cases
-import reference
-from cases.dynamic_scenes import CANTILEVER_BETA_L, euler_bernoulli_frequencies
-from reference.dynamics import dynamic_system
-from reference.modes import natural_frequencies
+from femcheck import cases, reference
+from femcheck.cases.dynamic_scenes import CANTILEVER_BETA_L, euler_bernoulli_frequencies
+from femcheck.reference.dynamics import dynamic_system
+from femcheck.reference.modes import natural_frequencies
 
 LEVELS = (0, 1, 2, 3, 4)
 
@@ -126,7 +125,7 @@ def skfem_lowest_omegas(problem, k: int = 3) -> np.ndarray:
     import skfem
     from skfem.helpers import dot
 
-    from adapters.skfem_adapter import assemble, skfem_mesh, vector_element
+    from femcheck.adapters.skfem_adapter import assemble, skfem_mesh, vector_element
 
     system = assemble(problem)
     basis = skfem.Basis(skfem_mesh(problem), vector_element(problem.dim), intorder=2)

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import cases
+from femcheck import cases
 from femcheck.harness import run_suite
 from femcheck.runner import Selection
 from femcheck.strain_stress import PARAVIEW_TENSOR_ORDER
@@ -80,7 +80,7 @@ def test_a_large_mesh_is_written_stored_with_the_same_arrays(nodal, tmp_path, mo
 
     import meshio
 
-    from contracts.solution import Solution
+    from femcheck.contracts.solution import Solution
     from femcheck.run_report import nodal as nodal_output
     from femcheck.runner import CaseLevel, RunResult
 

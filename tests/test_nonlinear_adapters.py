@@ -20,8 +20,8 @@ from hyperelastic_contract import (
     solved,
 )
 
-from adapters import get_adapter
-from contracts.solution import LoadStep
+from femcheck.adapters import get_adapter
+from femcheck.contracts.solution import LoadStep
 from femcheck.nonlinear_steps import diagnose_nonlinear, newton_tolerance, step_comparison
 
 FRAMEWORKS = ["skfem", pytest.param("fenicsx", marks=pytest.mark.fenicsx)]

@@ -6,11 +6,16 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import cases
-from adapters.reference_adapter import ReferenceAdapter
-from contracts.solution import load_solution, save_solution
-from contracts.validation import InvalidLoadSteps, InvalidMaterial, InvalidPlaneMode, validate
+from femcheck import cases
+from femcheck.adapters.reference_adapter import ReferenceAdapter
 from femcheck.cache import content_digest
+from femcheck.contracts.solution import load_solution, save_solution
+from femcheck.contracts.validation import (
+    InvalidLoadSteps,
+    InvalidMaterial,
+    InvalidPlaneMode,
+    validate,
+)
 
 
 def hyperelastic(problem, law="stvk", steps=(0.5, 1.0)):

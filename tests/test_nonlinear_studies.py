@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from hyperelastic_contract import problem_and_oracle, solved
 
-import cases
-from adapters import get_adapter
+from femcheck import cases
+from femcheck.adapters import get_adapter
 from femcheck.nonlinear_steps import (
     diagnose_nonlinear,
     newton_tolerance,
@@ -118,7 +118,7 @@ def test_getfem_solves_a_problem_with_every_dof_prescribed():
 
 
 def test_the_plane_stress_equivalent_has_the_plane_stress_lame_parameters():
-    from adapters.lame import lame_parameters
+    from femcheck.adapters.lame import lame_parameters
 
     problem = cases.build("bending2d", 0)
     equivalent = plane_stress_equivalent(problem)

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-import cases
-from contracts.problem import ExactSolution, Material, Problem
+from femcheck import cases
+from femcheck.contracts.problem import ExactSolution, Material, Problem
 from femcheck.norms_by_difference import DifferenceNorms
-from reference import solve
-from reference.errors import ExactSamples, error_norms
-from reference.samples import interval_mesh
+from femcheck.reference import solve
+from femcheck.reference.errors import ExactSamples, error_norms
+from femcheck.reference.samples import interval_mesh
 
 # The two evaluations are equal in exact arithmetic; in floating point they differ by
 # round-off relative to the largest term summed, ~1e-16·‖e_o‖²/‖e_a‖² (≤ 1e-16·MAX_CANCELLATION

@@ -82,7 +82,7 @@ def test_jobs_below_one_is_a_usage_error(value, capsys):
 @needs_dask
 @pytest.mark.slow
 def test_a_dask_local_cluster_gives_the_serial_checks_and_fills_the_cache(tmp_path):
-    import cases
+    from femcheck import cases
 
     default = [name for name, info in cases.CASES.items() if info.levels]
     coarsest = sorted({min(cases.CASES[name].levels) for name in default})

@@ -13,14 +13,18 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import cases
-import reference
-from contracts import validation as v
-from contracts.point_location import PointOutsideMesh, barycentric_coordinates, locate_point
-from contracts.problem import Material, Probe
+from femcheck import cases, reference
 from femcheck.cache import content_digest
 from femcheck.compare import compare_solutions
+from femcheck.contracts import validation as v
+from femcheck.contracts.point_location import (
+    PointOutsideMesh,
+    barycentric_coordinates,
+    locate_point,
+)
+from femcheck.contracts.problem import Material, Probe
 from femcheck.probe_values import exact_probe_value, probe_value
+from femcheck.reference.material import cross_section, lame_parameters
 from femcheck.strain_stress import (
     nodal_averages,
     strain_stress_fields,
@@ -28,7 +32,6 @@ from femcheck.strain_stress import (
     stress_tensors,
     von_mises,
 )
-from reference.material import cross_section, lame_parameters
 
 ROUND_OFF = 1e-12  # a few flops on O(1) numbers, far below any discretisation effect
 
@@ -204,7 +207,7 @@ def test_stress_work_sums_to_the_oracles_strain_energy(name, params):
     weights = np.array([1.0 if c in ("xx", "yy", "zz") else 2.0 for c in fields.components])
     density = 0.5 * np.einsum("nc,nc,c->n", fields.element_stress, fields.element_strain,
                               weights)
-    from contracts.geometry import signed_measures
+    from femcheck.contracts.geometry import signed_measures
 
     energy = (density * signed_measures(mesh.points, mesh.cells)).sum()
     energy *= cross_section(material, problem.dim)

@@ -19,10 +19,10 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import Delaunay
 
-from cases.meshes import orient
-from contracts.geometry import boundary_facets
-from contracts.problem import BodyForce, Dirichlet, Material, Mesh, PointLoad, Problem
-from contracts.validation import validate
+from femcheck.cases.meshes import orient
+from femcheck.contracts.geometry import boundary_facets
+from femcheck.contracts.problem import BodyForce, Dirichlet, Material, Mesh, PointLoad, Problem
+from femcheck.contracts.validation import validate
 from femcheck.stress.quality import radius_ratio
 
 MIN_RADIUS_RATIO = 0.1
@@ -61,7 +61,7 @@ def problems(draw, zero_dirichlet_side: bool = True) -> Problem:
 
 
 def _stiffness(problem: Problem) -> np.ndarray:
-    from reference import stiffness_matrix
+    from femcheck.reference import stiffness_matrix
 
     return stiffness_matrix(problem).toarray()
 
@@ -69,7 +69,7 @@ def _stiffness(problem: Problem) -> np.ndarray:
 @settings(**SETTINGS)
 @given(problems())
 def test_stiffness_is_symmetric_semidefinite_with_the_rigid_kernel(problem):
-    from contracts.rigid_modes import rigid_body_modes
+    from femcheck.contracts.rigid_modes import rigid_body_modes
 
     K = _stiffness(problem)
     scale = np.abs(K).max()
@@ -90,7 +90,7 @@ def test_stiffness_is_symmetric_semidefinite_with_the_rigid_kernel(problem):
 @settings(**SETTINGS)
 @given(problems(), st.integers(0, 2**31 - 1))
 def test_patch_test_is_exact(problem, seed):
-    import reference
+    from femcheck import reference
 
     rng = np.random.default_rng(seed)
     dim = problem.dim
@@ -106,7 +106,7 @@ def test_patch_test_is_exact(problem, seed):
 @settings(**SETTINGS)
 @given(problems())
 def test_strain_energy_is_half_the_external_work(problem):
-    import reference
+    from femcheck import reference
 
     solution = reference.solve(problem)
     # Clapeyron for zero Dirichlet values: ½uᵀKu = ½fᵀu, since Ku = f on the free dofs and
@@ -118,8 +118,8 @@ def test_strain_energy_is_half_the_external_work(problem):
 @settings(**SETTINGS)
 @given(problems())
 def test_skfem_agrees_with_the_oracle(problem):
-    import reference
-    from adapters.skfem_adapter import SkfemAdapter
+    from femcheck import reference
+    from femcheck.adapters.skfem_adapter import SkfemAdapter
     from femcheck.compare import compare_fields, relative_difference
     from femcheck.roundoff import roundoff_tolerance
 
@@ -132,8 +132,8 @@ def test_skfem_agrees_with_the_oracle(problem):
 
 def test_a_wrong_plane_mode_is_caught_by_the_agreement_property():
     """Negative: the same comparison flags an adapter solving plane stress for plane strain."""
-    import reference
-    from adapters.skfem_adapter import SkfemAdapter
+    from femcheck import reference
+    from femcheck.adapters.skfem_adapter import SkfemAdapter
     from femcheck.compare import compare_fields
 
     points = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.4, 0.6]], float)

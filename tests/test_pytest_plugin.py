@@ -85,7 +85,7 @@ import pytest
 sys.path.insert(0, {str(EXAMPLES)!r})
 from plate_tension import plate  # noqa: E402
 
-from contracts.checks import Tolerance  # noqa: E402
+from femcheck.contracts.checks import Tolerance  # noqa: E402
 
 
 def test_plate(femcheck_crosscheck, femcheck_baseline):

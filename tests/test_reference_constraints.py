@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from contracts.problem import BodyForce, Dirichlet, Material, PointLoad, Problem, Traction
-from contracts.validation import constrained_dofs
-from reference import external_force, solve
-from reference.samples import box_mesh, rectangle_mesh
+from femcheck.contracts.problem import BodyForce, Dirichlet, Material, PointLoad, Problem, Traction
+from femcheck.contracts.validation import constrained_dofs
+from femcheck.reference import external_force, solve
+from femcheck.reference.samples import box_mesh, rectangle_mesh
 
 
 def loaded_problem(dim: int) -> Problem:

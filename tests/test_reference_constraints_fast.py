@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from contracts.problem import Dirichlet, Material, Problem, Traction
-from contracts.validation import constrained_dofs
-from reference.assembly import stiffness_matrix
-from reference.constraints import constraint_scale, elimination_system
-from reference.loads import external_force
-from reference.samples import box_mesh, rectangle_mesh
+from femcheck.contracts.problem import Dirichlet, Material, Problem, Traction
+from femcheck.contracts.validation import constrained_dofs
+from femcheck.reference.assembly import stiffness_matrix
+from femcheck.reference.constraints import constraint_scale, elimination_system
+from femcheck.reference.loads import external_force
+from femcheck.reference.samples import box_mesh, rectangle_mesh
 
 
 def by_products(K, f, dofs, values, scale):

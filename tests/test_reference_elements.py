@@ -17,8 +17,8 @@ from slide_element_matrices import (
     permutation_matrix,
 )
 
-from contracts.geometry import signed_measures
-from reference import tetrahedron, triangle
+from femcheck.contracts.geometry import signed_measures
+from femcheck.reference import tetrahedron, triangle
 
 LAM, MU = 1.7, 0.9
 RNG = np.random.default_rng(12345)

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from contracts.problem import Dirichlet, ExactSolution, Material, Problem
-from reference import error_norms, solve, stiffness_matrix
-from reference.quadrature import simplex_rule
-from reference.samples import box_mesh, interval_mesh, rectangle_mesh
+from femcheck.contracts.problem import Dirichlet, ExactSolution, Material, Problem
+from femcheck.reference import error_norms, solve, stiffness_matrix
+from femcheck.reference.quadrature import simplex_rule
+from femcheck.reference.samples import box_mesh, interval_mesh, rectangle_mesh
 
 
 def monomial_integral(exponents) -> float:
@@ -113,8 +113,8 @@ def test_shared_exact_samples_give_the_same_norms_for_every_field():
     """The harness evaluates the exact solution once per Problem and judges every adapter's
     field against it: the norms must be those of a fresh evaluation, bit for bit (the
     same operations on the same numbers), and samples of another Problem are refused."""
-    import cases
-    from reference.errors import ExactSamples
+    from femcheck import cases
+    from femcheck.reference.errors import ExactSamples
 
     problem = cases.build("manufactured2d", 1)
     u = solve(problem).displacement
@@ -128,8 +128,8 @@ def test_shared_exact_samples_give_the_same_norms_for_every_field():
 
 
 def test_samples_too_large_to_keep_are_evaluated_again(monkeypatch):
-    import cases
-    from reference.errors import ExactSamples
+    from femcheck import cases
+    from femcheck.reference.errors import ExactSamples
 
     monkeypatch.setattr(ExactSamples, "KEEP_BYTES", 0)
     problem = cases.build("manufactured2d", 1)

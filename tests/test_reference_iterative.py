@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 
-from contracts.problem import Dirichlet, Material, Problem, Traction
-from contracts.validation import constrained_dofs
-from reference import external_force, solve, stiffness_matrix
-from reference.constraints import elimination_system
-from reference.samples import box_mesh
+from femcheck.contracts.problem import Dirichlet, Material, Problem, Traction
+from femcheck.contracts.validation import constrained_dofs
+from femcheck.reference import external_force, solve, stiffness_matrix
+from femcheck.reference.constraints import elimination_system
+from femcheck.reference.samples import box_mesh
 
 
 def clamped_block() -> Problem:

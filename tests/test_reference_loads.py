@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from contracts.problem import BodyForce, Material, Mesh, PointLoad, Problem, Traction
-from reference import nodal_loads
-from reference.samples import box_mesh, rectangle_mesh
+from femcheck.contracts.problem import BodyForce, Material, Mesh, PointLoad, Problem, Traction
+from femcheck.reference import nodal_loads
+from femcheck.reference.samples import box_mesh, rectangle_mesh
 
 H = 0.4
 

@@ -4,9 +4,9 @@ matrix applied to a constant unit field gives the lumped diagonal."""
 import numpy as np
 import pytest
 
-from contracts.problem import Material, Problem
-from reference import mass_matrix
-from reference.samples import box_mesh, interval_mesh, rectangle_mesh
+from femcheck.contracts.problem import Material, Problem
+from femcheck.reference import mass_matrix
+from femcheck.reference.samples import box_mesh, interval_mesh, rectangle_mesh
 
 RHO, H = 2.5, 0.3
 
@@ -40,7 +40,7 @@ def test_total_mass_and_lumping(problem, volume):
 
 def test_triangle_element_mass_matches_the_slides():
     """ρh|Δ|/12 [[2I, I, I], [I, 2I, I], [I, I, 2I]] for one triangle of area 1/2."""
-    from contracts.problem import Mesh
+    from femcheck.contracts.problem import Mesh
 
     mesh = Mesh(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]), np.array([[0, 1, 2]]))
     problem = Problem("one", 0, mesh, Material(E=1.0, nu=0.3, plane="strain", thickness=H, rho=RHO))

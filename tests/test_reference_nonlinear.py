@@ -9,20 +9,25 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-import reference
-from contracts.problem import Dirichlet, Material, Problem, Traction
-from contracts.validation import InvalidLoadSteps, constrained_dofs
-from reference.loads import external_force
-from reference.nonlinear import InvertedElement, NewtonSettings, hyperelastic_body, solve_nonlinear
-from reference.nonlinear.energies import Law, law_of, linear_tangent
-from reference.nonlinear.newton import (
+from femcheck import reference
+from femcheck.contracts.problem import Dirichlet, Material, Problem, Traction
+from femcheck.contracts.validation import InvalidLoadSteps, constrained_dofs
+from femcheck.reference.loads import external_force
+from femcheck.reference.nonlinear import (
+    InvertedElement,
+    NewtonSettings,
+    hyperelastic_body,
+    solve_nonlinear,
+)
+from femcheck.reference.nonlinear.energies import Law, law_of, linear_tangent
+from femcheck.reference.nonlinear.newton import (
     ENERGY_ROUND_OFF,
     LoadPath,
     NewtonFailure,
     newton_solve,
     solve_load_steps,
 )
-from reference.samples import box_mesh, rectangle_mesh
+from femcheck.reference.samples import box_mesh, rectangle_mesh
 
 LAWS = ("linear", "stvk", "neo_hookean")
 

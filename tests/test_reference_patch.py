@@ -8,10 +8,10 @@ direct solve on a well-conditioned small system: 1e-12 relative to the field's m
 import numpy as np
 import pytest
 
-from contracts.problem import Dirichlet, Material, Problem
-from reference import solve
-from reference.postprocess import element_strains, voigt_strain
-from reference.samples import box_mesh, rectangle_mesh
+from femcheck.contracts.problem import Dirichlet, Material, Problem
+from femcheck.reference import solve
+from femcheck.reference.postprocess import element_strains, voigt_strain
+from femcheck.reference.samples import box_mesh, rectangle_mesh
 
 GRADIENTS = {2: np.array([[1.0e-3, -2.0e-3], [0.5e-3, 3.0e-3]]),
              3: np.array([[1.0e-3, -2.0e-3, 0.7e-3], [0.5e-3, 3.0e-3, -1.1e-3],

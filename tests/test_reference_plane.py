@@ -9,9 +9,9 @@ u_x = (1−ν²)σx/E, u_y = −ν(1+ν)σy/E.
 import numpy as np
 import pytest
 
-from contracts.problem import Dirichlet, Material, PointLoad, Problem, Traction
-from reference import effective_lame, lame_parameters, plane_stress_lambda, solve
-from reference.samples import rectangle_mesh
+from femcheck.contracts.problem import Dirichlet, Material, PointLoad, Problem, Traction
+from femcheck.reference import effective_lame, lame_parameters, plane_stress_lambda, solve
+from femcheck.reference.samples import rectangle_mesh
 
 E, NU, SIGMA, H = 50.0, 0.3, 0.2, 0.25
 MESH = rectangle_mesh(4, 3, lengths=(2.0, 1.0), jitter=0.3, seed=7)

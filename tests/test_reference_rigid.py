@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from contracts.problem import Material, Problem
-from contracts.rigid_modes import rigid_body_modes
-from reference import stiffness_matrix
-from reference.samples import box_mesh, rectangle_mesh
+from femcheck.contracts.problem import Material, Problem
+from femcheck.contracts.rigid_modes import rigid_body_modes
+from femcheck.reference import stiffness_matrix
+from femcheck.reference.samples import box_mesh, rectangle_mesh
 
 
 def free_problem(dim: int) -> Problem:

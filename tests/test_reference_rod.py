@@ -7,13 +7,13 @@ P1 space), so every check is to direct-solve rounding, 1e-12 relative.
 import numpy as np
 import pytest
 
-from contracts.problem import BodyForce, Dirichlet, Material, PointLoad, Problem, Traction
-from reference import solve, stiffness_matrix
-from reference.assembly import assemble, element_dofs
-from reference.constraints import elimination_system
-from reference.linear_solvers import direct_solve
-from reference.rod import element_stiffness
-from reference.samples import interval_mesh
+from femcheck.contracts.problem import BodyForce, Dirichlet, Material, PointLoad, Problem, Traction
+from femcheck.reference import solve, stiffness_matrix
+from femcheck.reference.assembly import assemble, element_dofs
+from femcheck.reference.constraints import elimination_system
+from femcheck.reference.linear_solvers import direct_solve
+from femcheck.reference.rod import element_stiffness
+from femcheck.reference.samples import interval_mesh
 
 E, AREA, LENGTH, LOAD = 3.0, 0.4, 2.0, 0.9
 

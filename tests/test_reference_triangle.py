@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from slide_element_matrices import connection_matrices
 
-from contracts.geometry import signed_measures
-from contracts.problem import Dirichlet, Material, Mesh, Problem, Traction
-from reference import external_force, partial_connection_matrices, solve, stiffness_matrix
-from reference.material import effective_lame
-from reference.triangle import gradient_vectors
+from femcheck.contracts.geometry import signed_measures
+from femcheck.contracts.problem import Dirichlet, Material, Mesh, Problem, Traction
+from femcheck.reference import external_force, partial_connection_matrices, solve, stiffness_matrix
+from femcheck.reference.material import effective_lame
+from femcheck.reference.triangle import gradient_vectors
 
 POINTS = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [0.0, 1.0], [1.0, 1.0], [2.0, 1.0]])
 CELLS = np.array([[0, 1, 3], [1, 4, 3], [1, 2, 4], [2, 5, 4]])  # T0..T3

@@ -9,8 +9,8 @@ import math
 
 import pytest
 
-from contracts.checks import Check, evaluate
 from femcheck.check_records import FIELDS, CheckRecord
+from femcheck.contracts.checks import Check, evaluate
 from femcheck.result_rows import NormError, OracleDifference, ProbeValue, ResultRow, group_rows
 
 

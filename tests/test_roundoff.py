@@ -2,7 +2,7 @@
 
 import numpy as np
 
-import cases
+from femcheck import cases
 from femcheck.roundoff import ROUND_OFF, condition_estimate, free_stiffness, roundoff_tolerance
 
 

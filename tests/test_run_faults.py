@@ -16,11 +16,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from adapters import get_adapter
-from adapters.isolation import run_isolated
-from adapters.mesh_maps import locate_facets
-from contracts.problem import build_problem
+from femcheck.adapters import get_adapter
+from femcheck.adapters.isolation import run_isolated
+from femcheck.adapters.mesh_maps import locate_facets
 from femcheck.cli import EXIT_FAIL, EXIT_PASS, EXIT_USAGE, main
+from femcheck.contracts.problem import build_problem
 from femcheck.harness import run_suite
 from femcheck.runner import Selection
 
@@ -33,7 +33,7 @@ ROUND_OFF = 1e-10  # same mesh, same forms, direct solves: only round-off differ
 def test_fenicsx_on_two_ranks_works_when_a_rank_holds_no_cells(case):
     # One tetrahedron cannot be split over two ranks: rank 1 holds no cells and no facets
     # (it used to die in locate_facets: "cannot reshape array of size 0").
-    spec = {"factory": "cases:build", "args": [case, 0], "kwargs": {}}
+    spec = {"factory": "femcheck.cases:build", "args": [case, 0], "kwargs": {}}
     serial = get_adapter("fenicsx").solve(build_problem(spec), {"solver": "direct"})
     parallel = run_isolated("fenicsx", spec, {"solver": "direct"}, timeout=180, n_ranks=2)
     assert parallel.status == "ok", parallel.reason
@@ -127,7 +127,7 @@ def test_a_rerun_replaces_the_report_whole(tmp_path):
 
 
 MY_FEM = """
-from adapters.reference_adapter import ReferenceAdapter
+from femcheck.adapters.reference_adapter import ReferenceAdapter
 
 
 class MyFem(ReferenceAdapter):
@@ -157,7 +157,7 @@ def test_a_users_adapter_is_imported_from_the_current_directory(tmp_path, monkey
     ("broken:MyFem", {"broken.py": "def f(:\n"}, "SyntaxError"),
     ("failing:MyFem", {"failing.py": "import numpy\nraise ImportError('needs libfoo.so')\n"},
      "ImportError: needs libfoo.so"),
-    (f"{FAULTS}:NotAnAdapter", {}, "not a subclass of adapters.base.Adapter"),
+    (f"{FAULTS}:NotAnAdapter", {}, "not a subclass of femcheck.adapters.base.Adapter"),
     ("mine:", {"mine.py": MY_FEM}, "expected 'module:Class'"),
     ("slow:MyFem", {"slow.py": "import time\ntime.sleep(600)\n"},
      "importing it took more than 3 s"),

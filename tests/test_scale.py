@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import cases
-from adapters import get_adapter
-from adapters.isolation import run_isolated
-from cases.meshes import BoxRecipe, box
+from femcheck import cases
+from femcheck.adapters import get_adapter
+from femcheck.adapters.isolation import run_isolated
+from femcheck.cases.meshes import BoxRecipe, box
 from femcheck.compare import max_norm_relative_difference
 
 # Identical discretisations solved directly differ by round-off only (measured ≤ 5e-12
@@ -70,7 +70,7 @@ def test_cantilever3d_carries_its_recipe_only_when_unperturbed():
 def test_create_box_has_the_tets_of_pattern_kuhn():
     from mpi4py import MPI
 
-    from adapters.fenicsx import compat
+    from femcheck.adapters.fenicsx import compat
 
     counts, lower, upper = (4, 2, 3), (0.0, -0.5, -0.5), (2.0, 0.5, 1.0)
     native = compat.create_box(MPI.COMM_SELF, lower, upper, counts)
@@ -98,7 +98,7 @@ def test_native_mesh_gives_the_array_solution_serial():
 
 @pytest.mark.fenicsx
 def test_native_mesh_gives_the_array_solution_on_two_ranks():
-    spec = {"factory": "cases:build", "args": ["cantilever3d", 1], "kwargs": {}}
+    spec = {"factory": "femcheck.cases:build", "args": ["cantilever3d", 1], "kwargs": {}}
     native, arrays = (run_isolated("fenicsx", spec, {"solver": "mumps", "native_mesh": flag},
                                    timeout=300, n_ranks=2) for flag in (True, False))
     assert native.n_ranks == arrays.n_ranks == 2
@@ -142,12 +142,12 @@ def test_cg_amg_iterations_stay_in_the_band(adapter_name, solver):
 def test_amg_without_rigid_body_modes_needs_many_more_iterations():
     """The near-null space is what keeps the counts low: plain SA-AMG (B = constants per
     component only) on the same system takes far more iterations: the band can fail."""
-    from contracts.rigid_modes import rigid_body_modes
-    from contracts.validation import constrained_dofs
-    from reference import constraints
-    from reference.assembly import stiffness_matrix
-    from reference.linear_solvers import cg_amg_solve
-    from reference.loads import external_force
+    from femcheck.contracts.rigid_modes import rigid_body_modes
+    from femcheck.contracts.validation import constrained_dofs
+    from femcheck.reference import constraints
+    from femcheck.reference.assembly import stiffness_matrix
+    from femcheck.reference.linear_solvers import cg_amg_solve
+    from femcheck.reference.loads import external_force
 
     problem = cases.build("cantilever3d", 2)
     K, f = stiffness_matrix(problem), external_force(problem)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from adapters import ADAPTERS
+from femcheck.adapters import ADAPTERS
 
 ROOT = Path(__file__).resolve().parents[1]
 FAKE_PYTHON = """#!/bin/bash

@@ -4,8 +4,8 @@ straightforward way gives (all boundary facets, then grouped by their midpoints)
 import numpy as np
 import pytest
 
-from cases.meshes import box, group_facets, rectangle, side_groups
-from contracts.geometry import boundary_facets
+from femcheck.cases.meshes import box, group_facets, rectangle, side_groups
+from femcheck.contracts.geometry import boundary_facets
 
 
 def by_boundary_facets(points: np.ndarray, cells: np.ndarray) -> dict[str, np.ndarray]:

@@ -6,10 +6,10 @@ is never empty, since an empty reason once read as "not skipped" in the benchmar
 
 from __future__ import annotations
 
-import cases
-from adapters.reference_adapter import ReferenceAdapter
-from adapters.skips import skip_reason
-from adapters.worker import run_job
+from femcheck import cases
+from femcheck.adapters.reference_adapter import ReferenceAdapter
+from femcheck.adapters.skips import skip_reason
+from femcheck.adapters.worker import run_job
 from femcheck.runner import problem_spec
 from femcheck.work_precision.measurement import _skip_reason
 

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-import cases
-from cases.mesh_file import case_file_levels
+from femcheck import cases
+from femcheck.cases.mesh_file import case_file_levels
 from femcheck.cli import main
 
 

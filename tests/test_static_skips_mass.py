@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-import cases
-from adapters import get_adapter
+from femcheck import cases
+from femcheck.adapters import get_adapter
 
 
 def called_functions(action) -> set[str]:
@@ -53,7 +53,7 @@ def test_a_static_solve_assembles_no_mass_matrix(adapter, case):
 
 
 def test_the_probe_sees_a_mass_assembly_when_there_is_one():
-    from reference import mass_matrix
+    from femcheck.reference import mass_matrix
 
     calls = called_functions(lambda: mass_matrix(cases.build("cantilever", 0)))
     assert mass_calls(calls)

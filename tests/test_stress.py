@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-import cases
+from femcheck import cases
 from femcheck.cli import main
 from femcheck.stress.conditioning import (
     box_problem,
@@ -47,7 +47,7 @@ def test_critical_step_matches_the_omega_max_bound():
 
 
 def test_explicit_euler_above_the_bound_is_unstable():
-    from contracts.validation import constrained_dofs
+    from femcheck.contracts.validation import constrained_dofs
 
     problem = cases.build("report5_block", 0)
     damping = (20.0, 0.35)
@@ -139,7 +139,7 @@ def test_an_inconsistent_scaling_is_caught():
     """Negative: forget to scale the prescribed displacements and the answer changes."""
     from dataclasses import replace
 
-    import reference
+    from femcheck import reference
 
     base = cases.build("cantilever", 0, L=4.0, D=1.0, E=1.0, P=1.0)
     good = scaled_problem(base, 1e3, 1e6)

@@ -8,9 +8,9 @@ import numpy as np
 import scipy.sparse.linalg as spla
 from test_adapters_crosscheck import problem_named
 
-from adapters.assembled_system import condensed, relative_residual, timed_solve
-from adapters.skfem_adapter import assemble, skfem_mesh
-from contracts.solution import SolverInfo
+from femcheck.adapters.assembled_system import condensed, relative_residual, timed_solve
+from femcheck.adapters.skfem_adapter import assemble, skfem_mesh
+from femcheck.contracts.solution import SolverInfo
 
 PHASES = ["mesh", "assembly", "solve", "postprocess"]
 

@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cases.dynamic_scenes import euler_bernoulli_frequencies
+from femcheck.cases.dynamic_scenes import euler_bernoulli_frequencies
 from femcheck.dynamics_crosscheck.frequencies import (
     TIMOSHENKO_BAND,
     frequency_limits,

@@ -13,12 +13,20 @@ import meshio
 import numpy as np
 import pytest
 
-import cases
-from cases import meshes
-from contracts import geometry, rigid_modes
-from contracts import validation as v
-from contracts.geometry import signed_measures
-from contracts.problem import BodyForce, Dirichlet, Material, Mesh, PointLoad, Probe, Traction
+from femcheck import cases
+from femcheck.cases import meshes
+from femcheck.contracts import geometry, rigid_modes
+from femcheck.contracts import validation as v
+from femcheck.contracts.geometry import signed_measures
+from femcheck.contracts.problem import (
+    BodyForce,
+    Dirichlet,
+    Material,
+    Mesh,
+    PointLoad,
+    Probe,
+    Traction,
+)
 
 
 @pytest.fixture

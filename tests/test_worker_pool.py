@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adapters.isolation import run_isolated
-from adapters.reference_adapter import ReferenceAdapter
-from adapters.worker_pool import WorkerPool
+from femcheck.adapters.isolation import run_isolated
+from femcheck.adapters.reference_adapter import ReferenceAdapter
+from femcheck.adapters.worker_pool import WorkerPool
 from femcheck.backends import RunSlots
 
 HERE = "tests.test_worker_pool"
@@ -30,7 +30,7 @@ PLATE = {"factory": "tests.adapter_problems:build", "args": ["plate", 0],
          "kwargs": {"plane": "strain"}}
 BOX = {"factory": "tests.adapter_problems:build", "args": ["box", 0],
        "kwargs": {"n": 3, "prescribed_shift": 0.02, "permute": 5}}
-CANTILEVER = {"factory": "cases:build", "args": ["cantilever", 1], "kwargs": {}}
+CANTILEVER = {"factory": "femcheck.cases:build", "args": ["cantilever", 1], "kwargs": {}}
 
 
 def worker_pids(pool: WorkerPool) -> dict[str, list[int]]:
@@ -48,7 +48,7 @@ def _alive(pid: int) -> bool:
 
 
 def _available(name: str) -> bool:
-    from adapters import get_adapter
+    from femcheck.adapters import get_adapter
 
     return get_adapter(name).available()[0]
 
@@ -125,7 +125,7 @@ def test_working_directory_environment_and_fp_errors_do_not_leak_between_solves(
 
 TALKATIVE = """\
 import sys, time
-from adapters.reference_adapter import ReferenceAdapter
+from femcheck.adapters.reference_adapter import ReferenceAdapter
 
 class Talkative(ReferenceAdapter):
     def solve(self, problem, options):

@@ -25,9 +25,9 @@ import time
 
 import numpy as np
 
-from contracts.problem import Problem, nodal_field
-from contracts.rigid_modes import rigid_body_modes
-from contracts.solution import Solution, SolverInfo, peak_memory_mb
+from femcheck.contracts.problem import Problem, nodal_field
+from femcheck.contracts.rigid_modes import rigid_body_modes
+from femcheck.contracts.solution import Solution, SolverInfo, peak_memory_mb
 
 from ..base import HYPERELASTIC_LAWS, LINEAR_ELASTICITY, Adapter, module_available
 from ..lame import lame_parameters, thickness

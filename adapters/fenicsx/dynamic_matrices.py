@@ -18,8 +18,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from contracts.dynamic_system import DynamicSystem, check_mass_kind, damping_constants
-from contracts.problem import Problem
+from femcheck.contracts.dynamic_system import DynamicSystem, check_mass_kind, damping_constants
+from femcheck.contracts.problem import Problem
 
 from ..lame import thickness
 from ..node_major import constrained_in_node_major, in_node_major, row_sum_lumping, viscous_problem

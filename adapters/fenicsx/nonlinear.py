@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from contracts.solution import LoadStep, Solution, SolverInfo, failed, newton_order
-from contracts.solver_choice import NEWTON_RTOL
+from femcheck.contracts.solution import LoadStep, Solution, SolverInfo, failed, newton_order
+from femcheck.contracts.solver_choice import NEWTON_RTOL
 
 from ..lame import lame_parameters, thickness
 from .gather import in_input_order

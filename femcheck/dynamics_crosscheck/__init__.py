@@ -118,7 +118,7 @@ def write_dynamics_junit(trajectories: pd.DataFrame, frequencies_: pd.DataFrame,
 
 def _check_case(case: str, level: int, params: dict) -> None:
     """The case builds at the coarsest level with these parameters, else a usage error."""
-    import cases
+    from femcheck import cases
     from femcheck.usage import UsageError
 
     try:

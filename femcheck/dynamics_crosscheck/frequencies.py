@@ -13,8 +13,8 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from adapters.matrices import matrix_adapter
-from contracts.problem import Problem
+from femcheck.adapters.matrices import matrix_adapter
+from femcheck.contracts.problem import Problem
 
 from .frequency_tolerance import frequency_tolerance
 from .matrix_comparison import FRAMEWORKS
@@ -34,7 +34,7 @@ FrequencySolver = Callable[[Problem, int, str], np.ndarray]
 def beam_theories(problem: Problem, n_modes: int) -> dict[str, np.ndarray]:
     """Euler–Bernoulli's and Timoshenko's ω of a beam case (one with L, D, E, ν, ρ among
     its parameters, such as the slender cantilever); empty for any other case."""
-    from cases.dynamic_scenes import euler_bernoulli_frequencies
+    from femcheck.cases.dynamic_scenes import euler_bernoulli_frequencies
 
     p = problem.params
     if not {"L", "D", "E", "nu", "rho"} <= set(p) or problem.dim != 2:
@@ -62,7 +62,7 @@ def frequency_table(levels: tuple[int, ...] = (0, 1, 2, 3),
     (a test passes a deliberately wrong one there)."""
     solvers = {**{name: (lambda p, n, m, name=name: frequencies(name, p, n, m))
                   for name in frameworks}, **(solvers or {})}
-    import cases
+    from femcheck import cases
 
     rows = []
     for level in levels:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from contracts.problem import Problem
+from femcheck.contracts.problem import Problem
 
 #: Floor of the frequency tolerance: an eigenproblem solved to round-off by two codes.
 FREQUENCY_FLOOR = 1e-10
@@ -35,8 +35,8 @@ def rounding_sensitivity(problem: Problem, n_modes: int = 3, mass: str = "consis
     about this much; so do two correct eigen solvers on the same matrices (a factorisation
     is backward stable: its error acts like a perturbation of K's entries of that size).
     """
-    from reference.dynamics import dynamic_system
-    from reference.modes import natural_frequencies
+    from femcheck.reference.dynamics import dynamic_system
+    from femcheck.reference.modes import natural_frequencies
 
     modes = natural_frequencies(problem, n_modes, mass)
     system = dynamic_system(problem, mass)

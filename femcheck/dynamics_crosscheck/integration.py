@@ -11,8 +11,8 @@ from typing import Callable
 
 import numpy as np
 
-from contracts.dynamic_system import DynamicSystem
-from reference.dynamics import Trajectory, simulate_system
+from femcheck.contracts.dynamic_system import DynamicSystem
+from femcheck.reference.dynamics import Trajectory, simulate_system
 
 
 def simulate_matrices(matrices: DynamicSystem, *, t_end: float, dt: float,

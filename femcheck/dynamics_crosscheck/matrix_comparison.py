@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from adapters.matrices import assemble_matrices, matrix_frameworks
-from contracts.problem import Problem
+from femcheck.adapters.matrices import assemble_matrices, matrix_frameworks
 from femcheck.compare import max_norm_relative_difference
+from femcheck.contracts.problem import Problem
 
 #: every registered framework that assembles its own matrices, the oracle first
 FRAMEWORKS = matrix_frameworks()
@@ -23,7 +23,7 @@ MATRIX_FIELDS = ("K", "M", "M_lumped", "C", "f")
 
 def available_frameworks(frameworks: tuple[str, ...] = FRAMEWORKS) -> tuple[str, ...]:
     """The frameworks among ``frameworks`` whose library imports here."""
-    from adapters import get_adapter
+    from femcheck.adapters import get_adapter
 
     return tuple(name for name in frameworks if get_adapter(name).available()[0])
 

@@ -11,9 +11,9 @@ from typing import Callable
 
 import numpy as np
 
-from contracts.dynamic_system import DynamicSystem
-from contracts.problem import Problem, Traction
-from reference.dynamics import Trajectory, simulate
+from femcheck.contracts.dynamic_system import DynamicSystem
+from femcheck.contracts.problem import Problem, Traction
+from femcheck.reference.dynamics import Trajectory, simulate
 
 from .frequency_tolerance import FREQUENCY_FLOOR, rounding_sensitivity
 from .integration import simulate_matrices
@@ -42,7 +42,7 @@ class Scene:
         shifts the phase by s₁ω₁t, i.e. the displacement by up to that fraction of its
         amplitude. Stocky bodies are far below the 1e-10 floor of direct solves.
         """
-        from reference.modes import natural_frequencies
+        from femcheck.reference.modes import natural_frequencies
 
         omega = natural_frequencies(self.problem, 1).omega[0]
         sensitivity = rounding_sensitivity(self.problem, 1)[0]
@@ -62,8 +62,8 @@ class Scene:
 
 def report5_scene(level: int = 1) -> Scene:
     """The slides' Report #5: viscoelastic block, pressure on for t < 5, then released."""
-    import cases
-    from cases.dynamic_scenes import damping_of, load_schedule_of
+    from femcheck import cases
+    from femcheck.cases.dynamic_scenes import damping_of, load_schedule_of
 
     problem = cases.build("report5_block", level)
     probe = problem.probes["top_uy"]
@@ -75,7 +75,7 @@ def report5_scene(level: int = 1) -> Scene:
 def released_scene(problem: Problem, probe: str, t_end: float, dt: float) -> Scene:
     """Released from the oracle's static deflection under the Problem's load: u0 = that
     static u, load off, no damping."""
-    import reference
+    from femcheck import reference
 
     static = reference.solve(problem)
     if not static.ok:
@@ -88,8 +88,8 @@ def released_scene(problem: Problem, probe: str, t_end: float, dt: float) -> Sce
 def slender_cantilever_scene(level: int = 0) -> Scene:
     """The L/D = 20 beam under a transverse end shear (in place of the case's axial pull),
     released: bending vibration, one period of mode 1 (2π/ω₁ ≈ 57)."""
-    import cases
-    from contracts.problem import Probe
+    from femcheck import cases
+    from femcheck.contracts.problem import Probe
 
     problem = cases.build("slender_cantilever", level)
     p = problem.params
@@ -101,7 +101,7 @@ def slender_cantilever_scene(level: int = 0) -> Scene:
 
 def cantilever3d_scene(level: int = 0) -> Scene:
     """The 3D box beam released from its end-shear deflection, about one period of mode 1."""
-    import cases
+    from femcheck import cases
 
     return released_scene(cases.build("cantilever3d", level), "tip_uz", t_end=5.0, dt=0.025)
 

@@ -7,8 +7,8 @@ import time
 import numpy as np
 import pandas as pd
 
-from adapters.matrices import assemble_matrices
-from reference.dynamics import Trajectory
+from femcheck.adapters.matrices import assemble_matrices
+from femcheck.reference.dynamics import Trajectory
 
 from .matrix_comparison import FRAMEWORKS
 from .scenes import SCENES

@@ -24,7 +24,7 @@ import pandas as pd
 import scipy.linalg
 import scipy.sparse.linalg as spla
 
-from contracts.problem import BodyForce, Dirichlet, Material, Problem
+from femcheck.contracts.problem import BodyForce, Dirichlet, Material, Problem
 
 # Below this many free dofs both extreme eigenvalues come from a dense eigvalsh.
 DENSE_FREE_DOFS = 600
@@ -35,7 +35,7 @@ MAX_STRETCHED_CELLS = 5_000
 def box_problem(nx: int, ny: int | None = None, *, width: float = 1.0, nu: float = 0.3,
                 diagonal: str = "right", E: float = 1.0) -> Problem:
     """[0, width] × [0, 1], nx × ny cells, fixed boundary, body force (0, −1), plane strain."""
-    from cases.meshes import rectangle, with_groups
+    from femcheck.cases.meshes import rectangle, with_groups
 
     ny = nx if ny is None else ny
     mesh = with_groups(rectangle(nx, ny, 0.0, width, 0.0, 1.0, diagonal=diagonal),
@@ -62,7 +62,7 @@ def extreme_eigenvalues(problem: Problem) -> tuple[float, float]:
 
 def conditioning_row(problem: Problem) -> dict:
     """κ₂ (eigsh), κ₁ (estimate) and CG+AMG iterations of one problem."""
-    import reference
+    from femcheck import reference
     from femcheck.roundoff import condition_estimate
 
     smallest, largest = extreme_eigenvalues(problem)

@@ -27,7 +27,7 @@ import pandas as pd
 import scipy.linalg
 import scipy.sparse.linalg as spla
 
-from contracts.problem import Problem
+from femcheck.contracts.problem import Problem
 
 # Above this many free dofs ω_max comes from eigsh instead of a dense eigh.
 DENSE_FREE_DOFS = 1500
@@ -40,7 +40,7 @@ def released(t: float) -> float:
 
 def omega_max(problem: Problem, mass: str) -> float:
     """The largest ω of K φ = ω² M φ on the free dofs."""
-    from reference.dynamics import dynamic_system
+    from femcheck.reference.dynamics import dynamic_system
 
     system = dynamic_system(problem, mass)
     free = system.free
@@ -54,8 +54,8 @@ def omega_max(problem: Problem, mass: str) -> float:
 
 def stiffness_proportional_beta(problem: Problem, damping: tuple[float, float]) -> float | None:
     """β with C = βK, or None when C is not proportional to K (ν_vis ≠ ν)."""
-    from reference import stiffness_matrix
-    from reference.dynamics import damping_matrix
+    from femcheck.reference import stiffness_matrix
+    from femcheck.reference.dynamics import damping_matrix
 
     c, nu_vis = damping
     beta = c / problem.material.E
@@ -76,7 +76,7 @@ def omega_max_bound(omega: float, beta: float) -> float:
 def is_stable(problem: Problem, dt: float, mass: str, damping, u0: np.ndarray,
               n_steps: int) -> bool:
     """Explicit Euler with step dt: the energy does not grow over the second half of the run."""
-    from reference.dynamics import simulate
+    from femcheck.reference.dynamics import simulate
 
     try:
         trajectory = simulate(problem, t_end=n_steps * dt, dt=dt, method="explicit_euler",
@@ -91,7 +91,7 @@ def bisect_critical_step(problem: Problem, mass: str, damping, *, start: float =
                          bracket: float = 1.002, n_steps: int = 2000, seed: int = 1) -> float:
     """The largest stable step, found by doubling from ``start`` and then bisecting (in log)
     until the bracket [stable, unstable] is narrower than the factor ``bracket``."""
-    from contracts.validation import constrained_dofs
+    from femcheck.contracts.validation import constrained_dofs
 
     u0 = np.random.default_rng(seed).standard_normal(problem.n_dofs)  # excites every mode
     u0[constrained_dofs(problem)[0]] = 0.0
@@ -114,8 +114,8 @@ def bisect_critical_step(problem: Problem, mass: str, damping, *, start: float =
 def implicit_check(problem: Problem, dt: float, mass: str, damping, n_steps: int = 200,
                    seed: int = 1) -> dict[str, float | bool]:
     """Implicit Euler at step dt from the same random state: bounded, energy never rising."""
-    from contracts.validation import constrained_dofs
-    from reference.dynamics import simulate
+    from femcheck.contracts.validation import constrained_dofs
+    from femcheck.reference.dynamics import simulate
 
     u0 = np.random.default_rng(seed).standard_normal(problem.n_dofs)
     u0[constrained_dofs(problem)[0]] = 0.0
@@ -130,10 +130,10 @@ def implicit_check(problem: Problem, dt: float, mass: str, damping, n_steps: int
 def critical_step_study(levels=(0, 1), masses=("consistent", "lumped"), n_steps: int = 2000,
                         bracket: float = 1.002) -> pd.DataFrame:
     """One row per level × mass: ω_max, both predicted steps, the measured one, implicit Euler."""
-    import cases
-    from cases.dynamic_scenes import damping_of
-    from reference.dynamics import explicit_euler_critical_step
-    from reference.modes import DENSE_LIMIT, damped_eigenvalues
+    from femcheck import cases
+    from femcheck.cases.dynamic_scenes import damping_of
+    from femcheck.reference.dynamics import explicit_euler_critical_step
+    from femcheck.reference.modes import DENSE_LIMIT, damped_eigenvalues
 
     rows = []
     for level in levels:
@@ -159,6 +159,6 @@ def critical_step_study(levels=(0, 1), masses=("consistent", "lumped"), n_steps:
 
 
 def _constrained(problem: Problem) -> np.ndarray:
-    from contracts.validation import constrained_dofs
+    from femcheck.contracts.validation import constrained_dofs
 
     return constrained_dofs(problem)[0]

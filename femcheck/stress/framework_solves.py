@@ -9,7 +9,7 @@ contract: a crash or hang of one framework is a failed Solution, the others' are
 
 from __future__ import annotations
 
-from contracts.solution import Solution
+from femcheck.contracts.solution import Solution
 
 #: seconds one isolated solve of these small problems may take (imports included)
 SOLVE_TIMEOUT = 300.0
@@ -20,7 +20,7 @@ def capable_adapters(laws: tuple[str, ...], adapters: tuple[str, ...] | None = N
     """The adapters (the registry's order, the oracle first) that are available and have
     every capability in ``laws``; ``adapters`` (registered names or "module:Class") replaces
     the registry."""
-    from adapters import ADAPTERS, get_adapter
+    from femcheck.adapters import ADAPTERS, get_adapter
 
     names = list(ADAPTERS) if adapters is None else list(adapters)
     capable = []
@@ -34,7 +34,7 @@ def capable_adapters(laws: tuple[str, ...], adapters: tuple[str, ...] | None = N
 def solve_specs(runs: list[tuple[str, dict]], timeout: float = SOLVE_TIMEOUT
                 ) -> list[Solution]:
     """The Solution of each (adapter, spec), in order, every one in an isolated worker."""
-    from adapters.worker_pool import WorkerPool
+    from femcheck.adapters.worker_pool import WorkerPool
 
     with WorkerPool() as pool:
         return [pool.solve(adapter, spec, {}, timeout=timeout) for adapter, spec in runs]

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from contracts.problem import BodyForce, Dirichlet, ExactSolution, Material, Probe, Problem
+from femcheck.contracts.problem import BodyForce, Dirichlet, ExactSolution, Material, Probe, Problem
 
 POISSON_RATIOS = (0.3, 0.4, 0.45, 0.49, 0.499, 0.4999)
 STREAM_PROBE = (0.5, 0.25)
@@ -57,8 +57,8 @@ def stream_body_force(x: np.ndarray, mu: float) -> np.ndarray:
 
 def stream_problem(n: int, nu: float, E: float = 1.0, diagonal: str = "right") -> Problem:
     """The divergence-free problem on n × n cells (n a multiple of 4: the probe is a node)."""
-    from cases.elasticity import lame
-    from cases.meshes import node_at, rectangle, with_groups
+    from femcheck.cases.elasticity import lame
+    from femcheck.cases.meshes import node_at, rectangle, with_groups
 
     if n % 4:
         raise ValueError(f"stream_problem: n = {n} must be a multiple of 4 "
@@ -77,7 +77,7 @@ def stream_problem(n: int, nu: float, E: float = 1.0, diagonal: str = "right") -
 
 def displacement_fraction(problem: Problem, probe: str) -> dict[str, float]:
     """The oracle's probe value over the exact one, and the L2 relative error."""
-    import reference
+    from femcheck import reference
 
     solution = reference.solve(problem)
     node, component = problem.probes[probe].node, problem.probes[probe].component
@@ -90,7 +90,7 @@ def displacement_fraction(problem: Problem, probe: str) -> dict[str, float]:
 def locking_study(nus=POISSON_RATIOS, cantilever_levels=(1, 2), stream_sizes=(8, 16),
                   diagonals=("right", "crossed")) -> pd.DataFrame:
     """One row per problem × mesh × ν: the displacement fraction and the L2 error."""
-    import cases
+    from femcheck import cases
 
     rows = []
     for diagonal in diagonals:

@@ -30,7 +30,7 @@ from itertools import combinations
 import numpy as np
 import pandas as pd
 
-from contracts.problem import BodyForce, Dirichlet, ExactSolution, Material, Mesh, Problem
+from femcheck.contracts.problem import BodyForce, Dirichlet, ExactSolution, Material, Mesh, Problem
 
 # The manufactured field of cases.manufactured2d's defaults (A, k), reused on other meshes.
 SINE_A = (1.0, 0.5)
@@ -98,7 +98,7 @@ def quality_summary(mesh: Mesh) -> dict[str, float]:
 
 def stretched_mesh(n: int, ratio: int) -> Mesh:
     """n × (ratio·n) cells of the unit square: right triangles of aspect ratio ``ratio``."""
-    from cases.meshes import rectangle, with_groups
+    from femcheck.cases.meshes import rectangle, with_groups
 
     return with_groups(rectangle(n, ratio * n, diagonal="right"), boundary="boundary")
 
@@ -126,7 +126,7 @@ def cap_mesh(n: int, ratio: int) -> Mesh:
     """The rows of ``stretched_mesh`` with every other row shifted by half a cell width
     (plus its two end nodes), each strip between two rows cut into isosceles caps of
     base 1/n, height 1/(ratio·n) and apex angle 2·atan(ratio/2)."""
-    from cases.meshes import orient, side_groups
+    from femcheck.cases.meshes import orient, side_groups
 
     rows = ratio * n
     even = np.linspace(0.0, 1.0, n + 1)
@@ -150,8 +150,8 @@ def cap_mesh(n: int, ratio: int) -> Mesh:
 def sine_problem(mesh: Mesh, *, E: float = 1.0, nu: float = 0.3, plane: str | None = "strain",
                  name: str = "manufactured-sine") -> Problem:
     """cases.manufactured's sine solution (zero on the boundary of the unit box) on ``mesh``."""
-    from cases.elasticity import lame
-    from cases.manufactured import sine_body_force, sine_displacement, sine_gradient
+    from femcheck.cases.elasticity import lame
+    from femcheck.cases.manufactured import sine_body_force, sine_displacement, sine_gradient
 
     dim = mesh.dim
     A = SINE_A if dim == 2 else (1.0, 0.5, 0.75)
@@ -169,7 +169,7 @@ def sine_problem(mesh: Mesh, *, E: float = 1.0, nu: float = 0.3, plane: str | No
 def relative_errors(problem: Problem) -> dict[str, float]:
     """The oracle's L2 and H1 relative errors against the exact solution, and the H1 error
     of the nodal interpolant of the exact solution (what the maximum-angle condition is about)."""
-    import reference
+    from femcheck import reference
 
     solution = reference.solve(problem)
     norms = reference.error_norms(problem, solution.displacement)
@@ -180,7 +180,7 @@ def relative_errors(problem: Problem) -> dict[str, float]:
 
 
 def _row(family: str, parameter: float, mesh: Mesh) -> dict:
-    from contracts.validation import validate
+    from femcheck.contracts.validation import validate
 
     problem = sine_problem(mesh)
     validate(problem)  # a family that produced a degenerate element stops here, named
@@ -191,7 +191,7 @@ def _row(family: str, parameter: float, mesh: Mesh) -> dict:
 def quality_study(n: int = 8, ratios=(1, 2, 4, 8, 16), perturbations=(0.0, 0.15, 0.3, 0.45),
                   tet_level: int = 1) -> pd.DataFrame:
     """One row per mesh: family, its parameter (ratio or perturbation), quality, errors."""
-    from cases import build
+    from femcheck.cases import build
 
     rows = []
     for fraction in perturbations:

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from contracts.problem import Dirichlet, Material, Problem
+from femcheck.contracts.problem import Dirichlet, Material, Problem
 
 ANGLES = (10.0, 45.0, 90.0, 180.0)
 LAWS = ("linear", "stvk", "neo_hookean")
@@ -45,7 +45,7 @@ def rotation_matrix(theta_degrees: float, dim: int) -> np.ndarray:
 def rotated_bar(angle: float, law: str = "stvk", dim: int = 2) -> Problem:
     """The bar of the module docstring, every node at R(θ)X: one load step (1.0) for a
     hyperelastic law, a linear solve for ``law="linear"``."""
-    from cases.meshes import box, rectangle, with_groups
+    from femcheck.cases.meshes import box, rectangle, with_groups
 
     if dim == 2:
         grid = rectangle(CELLS_ALONG, 1, 0.0, LENGTH, 0.0, 1.0)
@@ -74,7 +74,7 @@ def rotation_spec(angle: float, law: str, dim: int) -> dict:
 
 def volume(problem: Problem) -> float:
     """The body's volume (area × thickness in 2D)."""
-    from contracts.geometry import signed_measures
+    from femcheck.contracts.geometry import signed_measures
 
     return float(signed_measures(problem.mesh.points, problem.mesh.cells).sum()
                  * (problem.material.thickness if problem.dim == 2 else 1.0))
@@ -82,7 +82,7 @@ def volume(problem: Problem) -> float:
 
 def linear_rotation_energy(problem: Problem, angle: float) -> float:
     """U_linear(θ) = 2 (λ + μ) (1 − cos θ)² V (the module docstring)."""
-    from adapters.lame import lame_parameters
+    from femcheck.adapters.lame import lame_parameters
 
     lam, mu = lame_parameters(problem.material, problem.dim)
     return 2.0 * (lam + mu) * (1.0 - np.cos(np.radians(angle))) ** 2 * volume(problem)
@@ -96,7 +96,7 @@ def round_off_bound(problem: Problem) -> float:
     δ = C ε |X|_max / h (C = 10 for the few products that form them). Neo-Hookean's
     ψ = μ tr E − μ ln J + (λ/2)(ln J)² is first order in δ (its two first-order terms
     cancel only exactly): |ψ| ≤ d (λ + 2μ) δ; StVK's is second order, far below."""
-    from adapters.lame import lame_parameters
+    from femcheck.adapters.lame import lame_parameters
 
     lam, mu = lame_parameters(problem.material, problem.dim)
     extent = float(np.abs(problem.mesh.points).max())

@@ -28,8 +28,8 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
-from contracts.problem import ExactSolution, Problem
-from contracts.solution import Solution
+from femcheck.contracts.problem import ExactSolution, Problem
+from femcheck.contracts.solution import Solution
 
 MODULI = (1e-3, 1.0, 1e6, 1e12)
 LENGTHS = (1e-6, 1e-3, 1.0, 1e3, 1e6)
@@ -65,13 +65,13 @@ def scaled_problem(problem: Problem, length: float, modulus: float, stress: floa
 
 
 def _skfem(problem: Problem) -> Solution:
-    from adapters.skfem_adapter import SkfemAdapter
+    from femcheck.adapters.skfem_adapter import SkfemAdapter
 
     return SkfemAdapter().solve(problem, {"solver": "direct"})
 
 
 def _reference(**options) -> Callable[[Problem], Solution]:
-    import reference
+    from femcheck import reference
 
     return lambda problem: reference.solve(problem, **options)
 
@@ -96,7 +96,7 @@ def dimensionless(problem: Problem, solution: Solution, length: float, modulus: 
 
 def validation_outcome(problem: Problem) -> str:
     """"ok", or the error validate raised (the class name and message)."""
-    from contracts.validation import ProblemError, validate
+    from femcheck.contracts.validation import ProblemError, validate
 
     try:
         validate(problem)
@@ -108,7 +108,7 @@ def validation_outcome(problem: Problem) -> str:
 def conflict_detection(problem: Problem) -> dict[str, bool | None]:
     """Does validation (and the oracle) still reject Dirichlet values 1 % apart at this scale?
     None when the Problem has no nonzero prescribed values to duplicate."""
-    from contracts.validation import ConflictingDirichlet, constrained_dofs, validate
+    from femcheck.contracts.validation import ConflictingDirichlet, constrained_dofs, validate
 
     condition = next((d for d in problem.dirichlet
                       if d.values is not None and np.any(d.values)), None)
@@ -132,7 +132,7 @@ def conflict_detection(problem: Problem) -> dict[str, bool | None]:
 
 def baseline_detects_change(energy: float) -> bool:
     """Whether the default baseline tolerance fails an energy changed by RELATIVE_CHANGE."""
-    from contracts.checks import make_check
+    from femcheck.contracts.checks import make_check
 
     check = make_check("strain_energy", energy, "baseline", kind="baseline")
     return not check.evaluate(energy * (1.0 + RELATIVE_CHANGE)).passed
@@ -147,11 +147,11 @@ def scale_invariance_study(cases_and_levels=STUDY_CASES, moduli=MODULI, lengths=
                            solvers=tuple(SOLVERS)) -> pd.DataFrame:
     """One row per case × E × ℓ × solver: the dimensionless differences to the unscaled
     solve and whether they are within tolerance, plus the validation/baseline probes."""
-    import cases
-    from contracts.checks import tolerance
+    from femcheck import cases
+    from femcheck.contracts.checks import tolerance
+    from femcheck.reference import error_norms
     from femcheck.roundoff import roundoff_tolerance
     from femcheck.runner import equilibrium_residual
-    from reference import error_norms
 
     rows = []
     for name, level, params in cases_and_levels:

@@ -26,7 +26,7 @@ FRACTIONS = (0.002, 0.004, 0.008, 0.016, 0.032)
 def load_spec(case: str, fraction: float, law: str) -> dict:
     """The case at ``fraction`` of its full load, one load step (or linear)."""
     _, parameter, full = CASES[case]
-    return {"factory": "cases:build", "args": [case, 0],
+    return {"factory": "femcheck.cases:build", "args": [case, 0],
             "kwargs": {parameter: full * fraction, "law": law, "steps": 1}}
 
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from contracts.problem import Dirichlet, Material, Problem
+from femcheck.contracts.problem import Dirichlet, Material, Problem
 
 E, NU = 10.0, 0.3
 FINAL_STRETCH = 0.2
@@ -40,7 +40,7 @@ def squeezed_block(law: str = "stvk", final_stretch: float = FINAL_STRETCH,
                    steps: int = STEPS) -> Problem:
     """The block of the module docstring, top moved to y = ``final_stretch`` in ``steps``
     equal steps (the stretch after step k is 1 − (1 − s_final)·k/steps)."""
-    from cases.meshes import rectangle, with_groups
+    from femcheck.cases.meshes import rectangle, with_groups
 
     if not 0.0 < final_stretch < 1.0:
         raise ValueError(f"final_stretch = {final_stretch!r} must lie in (0, 1): a compression "
@@ -71,7 +71,7 @@ def stretches(problem: Problem) -> np.ndarray:
 
 def uniaxial_force(law: str, s: np.ndarray, problem: Problem) -> np.ndarray:
     """P_yy(s) × width of the module docstring's closed forms (width 1, thickness 1)."""
-    from adapters.lame import lame_parameters
+    from femcheck.adapters.lame import lame_parameters
 
     lam, mu = lame_parameters(problem.material, 2)
     s = np.asarray(s, float)
@@ -82,7 +82,7 @@ def uniaxial_force(law: str, s: np.ndarray, problem: Problem) -> np.ndarray:
 
 def stvk_peak(problem: Problem) -> tuple[float, float]:
     """(s*, P*) = (1/√3, −(λ + 2μ)/(3√3)): StVK's largest compressive force."""
-    from adapters.lame import lame_parameters
+    from femcheck.adapters.lame import lame_parameters
 
     lam, mu = lame_parameters(problem.material, 2)
     return 1.0 / np.sqrt(3.0), -(lam + 2.0 * mu) / (3.0 * np.sqrt(3.0))
@@ -137,7 +137,7 @@ def compression_study(laws=LAWS, final_stretch: float = FINAL_STRETCH, steps: in
 def force_control_study(laws=LAWS, adapters=None) -> pd.DataFrame:
     """One row per law × adapter: compression2d at ``PRESSURE``, the Solution as admitted
     (status, reason) and the top corner's vertical displacement."""
-    import cases
+    from femcheck import cases
     from femcheck.admission import admit
     from femcheck.runner import problem_spec
     from femcheck.stress.framework_solves import capable_adapters, solve_specs

@@ -32,9 +32,9 @@ def measure(selection: BenchSelection, progress=lambda message: None
     process's peak memory, which the children it starts then report as theirs (see
     ``harness_peak_mb``).
     """
-    from adapters import get_adapter
-    from contracts.problem import build_problem
-    from contracts.solution import failed
+    from femcheck.adapters import get_adapter
+    from femcheck.contracts.problem import build_problem
+    from femcheck.contracts.solution import failed
     from femcheck.runner import problem_spec
 
     raw, results, pending = [], [], []
@@ -74,7 +74,7 @@ def _skip_reason(get_adapter, name: str, solver: str, problem) -> str:
         adapter = get_adapter(name)
     except Exception as error:
         return f"adapter {name!r} not loadable: {type(error).__name__}: {error}"
-    from adapters.skips import skip_reason
+    from femcheck.adapters.skips import skip_reason
 
     skip = skip_reason(adapter, problem)
     if skip is not None:
@@ -86,7 +86,7 @@ def _skip_reason(get_adapter, name: str, solver: str, problem) -> str:
 
 
 def _repeat(name, spec, solver, selection: BenchSelection, adapter, label, progress) -> list:
-    from adapters.isolation import run_isolated
+    from femcheck.adapters.isolation import run_isolated
 
     n_ranks = selection.n_ranks if "mpi" in adapter.capabilities else 1
     runs = []
@@ -101,7 +101,7 @@ def _repeat(name, spec, solver, selection: BenchSelection, adapter, label, progr
 
 def harness_peak_mb() -> float:
     """This (the harness) process's peak resident memory in MiB."""
-    from contracts.solution import peak_memory_mb
+    from femcheck.contracts.solution import peak_memory_mb
 
     return peak_memory_mb()
 
@@ -156,7 +156,7 @@ def _isnan(value) -> bool:
 
 def _errors(problem, displacements: list[np.ndarray]) -> dict:
     """Absolute and relative error norms of the first displacement; the spread of the repeats."""
-    from reference.errors import error_norms
+    from femcheck.reference.errors import error_norms
 
     if not displacements:
         return {}

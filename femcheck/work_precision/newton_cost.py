@@ -27,7 +27,7 @@ CASES = ("bending2d", "compression2d", "bending3d")
 
 
 def _law_of(case: str) -> str:
-    import cases
+    from femcheck import cases
 
     return cases.build(case, 0).material.law
 
@@ -55,7 +55,7 @@ def newton_cost_row(case: str, level: int, adapter: str, runs: list, linear) -> 
 def measure_newton_cost(cases=CASES, levels=(0,), adapters=None, repeats: int = 3,
                         timeout: float = 600.0, progress=lambda message: None) -> pd.DataFrame:
     """Every case × level × capable adapter; one row each."""
-    from adapters.isolation import run_isolated
+    from femcheck.adapters.isolation import run_isolated
     from femcheck.runner import problem_spec
     from femcheck.stress.framework_solves import capable_adapters
 

@@ -56,11 +56,11 @@ def scale_row(n_dofs: int, solution, ranks: int) -> dict:
 def measure_scale(adapters: list[str], ranks: int, max_dofs: float, rtol: float,
                   timeout: float, progress=lambda message: None) -> pd.DataFrame:
     """Run every level × adapter; one row each, in the order run."""
-    from adapters import get_adapter
-    from adapters.isolation import run_isolated
-    from adapters.skips import skip_reason
-    from contracts.problem import build_problem
-    from contracts.solution import failed
+    from femcheck.adapters import get_adapter
+    from femcheck.adapters.isolation import run_isolated
+    from femcheck.adapters.skips import skip_reason
+    from femcheck.contracts.problem import build_problem
+    from femcheck.contracts.solution import failed
     from femcheck.runner import child_spec, problem_spec
 
     rows = []
@@ -92,7 +92,7 @@ def measure_scale(adapters: list[str], ranks: int, max_dofs: float, rtol: float,
 
 def run_scale(args) -> int:
     """``femcheck bench --scale``: print the table; exit 1 if a run failed or timed out."""
-    from adapters import ADAPTERS
+    from femcheck.adapters import ADAPTERS
     from femcheck.usage import EXIT_FAIL, EXIT_PASS, UsageError, split_list
 
     adapters = split_list(args.adapters, "--adapters") or list(DEFAULT_ADAPTERS)

@@ -35,7 +35,7 @@ class BenchSelection:
     timeout: float = 600.0
 
     def case_levels(self, case: str) -> tuple[int, ...]:
-        import cases
+        from femcheck import cases
 
         return self.levels if self.levels is not None else cases.CASES[case].levels
 
@@ -82,9 +82,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def selection_from_args(args: argparse.Namespace) -> tuple[BenchSelection, list[float]]:
     """What to measure and the target errors; a UsageError naming the bad option otherwise."""
-    import cases
-    from adapters import ADAPTERS
-    from adapters.base import GENERIC_SOLVERS
+    from femcheck import cases
+    from femcheck.adapters import ADAPTERS
+    from femcheck.adapters.base import GENERIC_SOLVERS
 
     case_names = split_list(args.cases, "--cases")
     for name in case_names:
@@ -122,7 +122,7 @@ def selection_from_args(args: argparse.Namespace) -> tuple[BenchSelection, list[
 
 
 def _specific_solvers(adapter_names: list[str]) -> set[str]:
-    from adapters import get_adapter
+    from femcheck.adapters import get_adapter
 
     names = set()
     for name in adapter_names:

@@ -9,13 +9,13 @@
   every step.
 """
 
-from reference.nonlinear.energy_assembly import (
+from femcheck.reference.nonlinear.energy_assembly import (
     HyperelasticBody,
     InvertedElement,
     hyperelastic_body,
 )
-from reference.nonlinear.hyperelastic_solve import solve_nonlinear
-from reference.nonlinear.newton import NewtonFailure, NewtonSettings
+from femcheck.reference.nonlinear.hyperelastic_solve import solve_nonlinear
+from femcheck.reference.nonlinear.newton import NewtonFailure, NewtonSettings
 
 __all__ = ["HyperelasticBody", "InvertedElement", "NewtonFailure", "NewtonSettings",
            "hyperelastic_body", "solve_nonlinear"]

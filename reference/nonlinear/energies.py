@@ -21,7 +21,7 @@ from typing import Callable
 
 import numpy as np
 
-from reference.nonlinear.kinematics import cauchy_strain, green_strain, jacobian_minus_one
+from femcheck.reference.nonlinear.kinematics import cauchy_strain, green_strain, jacobian_minus_one
 
 LAWS = ("linear", "stvk", "neo_hookean")
 

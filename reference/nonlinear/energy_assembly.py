@@ -19,15 +19,15 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from contracts.problem import Problem
-from reference.material import cross_section, effective_lame
-from reference.nonlinear.energies import Law, law_of
-from reference.nonlinear.kinematics import (
+from femcheck.contracts.problem import Problem
+from femcheck.reference.material import cross_section, effective_lame
+from femcheck.reference.nonlinear.energies import Law, law_of
+from femcheck.reference.nonlinear.kinematics import (
     displacement_gradient,
     jacobian_minus_one,
     reference_shape,
 )
-from reference.sparsity import NodePairPattern, local_pairs, node_pair_pattern
+from femcheck.reference.sparsity import NodePairPattern, local_pairs, node_pair_pattern
 
 
 class InvertedElement(FloatingPointError):

@@ -15,12 +15,12 @@ import time
 import numpy as np
 import scipy
 
-from contracts.problem import Problem
-from contracts.solution import LoadStep, Solution, SolverInfo, peak_memory_mb
-from contracts.validation import checked_load_steps, constrained_dofs
-from reference.loads import external_force
-from reference.nonlinear.energy_assembly import hyperelastic_body
-from reference.nonlinear.newton import LoadPath, NewtonSettings, solve_load_steps
+from femcheck.contracts.problem import Problem
+from femcheck.contracts.solution import LoadStep, Solution, SolverInfo, peak_memory_mb
+from femcheck.contracts.validation import checked_load_steps, constrained_dofs
+from femcheck.reference.loads import external_force
+from femcheck.reference.nonlinear.energy_assembly import hyperelastic_body
+from femcheck.reference.nonlinear.newton import LoadPath, NewtonSettings, solve_load_steps
 
 
 def solve_nonlinear(problem: Problem, settings: NewtonSettings = NewtonSettings(),

@@ -27,9 +27,13 @@ from typing import Callable
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from contracts.solution import newton_order
-from contracts.solver_choice import NEWTON_RTOL
-from reference.nonlinear.energy_assembly import HyperelasticBody, InvertedElement, raise_if_inverted
+from femcheck.contracts.solution import newton_order
+from femcheck.contracts.solver_choice import NEWTON_RTOL
+from femcheck.reference.nonlinear.energy_assembly import (
+    HyperelasticBody,
+    InvertedElement,
+    raise_if_inverted,
+)
 
 #: below this relative size a change of Π is round-off, not a decrease (10⁴ ulp)
 ENERGY_ROUND_OFF = 1e4 * np.finfo(float).eps
