@@ -6,10 +6,14 @@ Run (from the repository):
 One process builds cantilever3d once (default n0 = 10, level 1: 263,883 dofs; level 2:
 1,013,643), assembles the eliminated system CG solves (``reference.solve.static_system``),
 then solves it with each variant of ``VARIANTS`` in turn (``repeats`` rounds, interleaved),
-to rtol 1e-8 as ``femcheck bench --scale`` does. Printed per variant (medians): the BSR
-conversion, the hierarchy's setup, the CG iterations' time, their sum (the oracle's solve
-phase less its residual check), the iterations, the levels and the operator complexity,
-and the true relative residual. Measure with nothing else running.
+to rtol 1e-8 as ``femcheck bench --scale`` does. "current" is the oracle's own
+``amg_hierarchy``; "block-gs" is pyamg's block Gauss-Seidel on the BSR levels (the oracle's
+smoother before RELAXATION_3D); a variant with a relaxation relaxes every level on CSR.
+Printed per variant (medians): the BSR conversion, the hierarchy's setup (with the CSR
+levels and smoothers), the CG iterations' time, their sum (the oracle's solve phase less
+its residual check) and its CPU time (less disturbed by other processes on a shared
+machine than wall time), the iterations, the levels and the operator complexity, and the
+true relative residual. Measure with nothing else running.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
@@ -29,17 +34,50 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from femcheck import cases  # noqa: E402
 from femcheck.contracts.rigid_modes import rigid_body_modes  # noqa: E402
-from femcheck.reference.linear_solvers import AMG_SETTINGS_3D, relative_residual  # noqa: E402
+from femcheck.reference.linear_solvers import (  # noqa: E402
+    AMG_SETTINGS_3D,
+    amg_hierarchy,
+    relative_residual,
+)
 from femcheck.reference.solve import static_system  # noqa: E402
 
 RTOL = 1e-8
 _JACOBI = ("jacobi", {"omega": 4.0 / 3.0})
 _FILTERED = ("jacobi", {"omega": 4.0 / 3.0, "filter_entries": True, "weighting": "local"})
-_SGS = ("block_gauss_seidel", {"sweep": "symmetric"})
+_POINT_GS = ("gauss_seidel", {"sweep": "symmetric"})
 
-#: name -> (matrix format, smoothed_aggregation_solver keywords, accelerator)
+
+class Variant(NamedTuple):
+    """How to build and apply one hierarchy. relaxation: None for pyamg's own smoothers on
+    the levels as built; else (pre, post) smoothers on every level converted to CSR."""
+
+    matrix_format: str
+    settings: dict
+    accelerator: str = "scipy-cg"
+    relaxation: tuple | None = None
+    single_precision: bool = False
+
+
+#: name -> Variant (the earlier ones as tuples: matrix format, smoothed_aggregation_solver
+#: keywords, accelerator; they use pyamg's block Gauss-Seidel unless they say otherwise)
 VARIANTS = {
-    "current": ("bsr", dict(AMG_SETTINGS_3D), "scipy-cg"),
+    "current": Variant("oracle", {}),
+    "block-gs": Variant("bsr", dict(AMG_SETTINGS_3D)),
+    "csr-point-gs": Variant("bsr", dict(AMG_SETTINGS_3D), "scipy-cg", (_POINT_GS, _POINT_GS)),
+    "csr-gs-forward-backward": Variant("bsr", dict(AMG_SETTINGS_3D), "scipy-cg",
+                                       (("gauss_seidel", {"sweep": "forward"}),
+                                        ("gauss_seidel", {"sweep": "backward"}))),
+    "csr-jacobi-2": Variant("bsr", dict(AMG_SETTINGS_3D), "scipy-cg",
+                            (("jacobi", {"omega": 4.0 / 3.0, "iterations": 2}),) * 2),
+    "csr-chebyshev": Variant("bsr", dict(AMG_SETTINGS_3D), "scipy-cg",
+                             (("chebyshev", {}),) * 2),
+    "csr-sor-1.2": Variant("bsr", dict(AMG_SETTINGS_3D), "scipy-cg",
+                           (("sor", {"omega": 1.2, "sweep": "symmetric"}),) * 2),
+    "csr-point-gs-local-P": Variant("bsr", {**AMG_SETTINGS_3D, "smooth": (
+        "jacobi", {"omega": 4.0 / 3.0, "weighting": "local"})}, "scipy-cg",
+        (_POINT_GS, _POINT_GS)),
+    "csr-point-gs-float32": Variant("bsr", dict(AMG_SETTINGS_3D), "scipy-cg",
+                                    (_POINT_GS, _POINT_GS), True),
     "csr": ("csr", dict(AMG_SETTINGS_3D), "scipy-cg"),
     "pyamg-cg": ("bsr", dict(AMG_SETTINGS_3D), "pyamg-cg"),
     "theta0.05": ("bsr", {**AMG_SETTINGS_3D, "strength": ("symmetric", {"theta": 0.05})},
@@ -74,35 +112,67 @@ VARIANTS = {
                             "scipy-cg"),
     "pyamg-defaults": ("bsr", {}, "scipy-cg"),
 }
+VARIANTS = {name: Variant(*variant) for name, variant in VARIANTS.items()}
+
+
+def build_hierarchy(A: sp.csr_matrix, B: np.ndarray, variant: Variant):
+    """The variant's hierarchy of A (after any conversion: see solve_with)."""
+    import pyamg
+    from pyamg.relaxation.smoothing import change_smoothers
+
+    if variant.matrix_format == "oracle":
+        return amg_hierarchy(A, B, blocksize=3)
+    hierarchy = pyamg.smoothed_aggregation_solver(A, B=B, symmetry="hermitian",
+                                                  **variant.settings)
+    if variant.relaxation is not None:
+        for level in hierarchy.levels:
+            level.A = level.A.tocsr()
+        change_smoothers(hierarchy, *variant.relaxation)
+    return hierarchy
+
+
+def single_precision_preconditioner(hierarchy, n: int, scale: float) -> spla.LinearOperator:
+    """One float32 V-cycle of the hierarchy of A/scale, applied to a float64 residual:
+    ≈ A⁻¹r in float64."""
+    vcycle = hierarchy.aspreconditioner(cycle="V")
+    return spla.LinearOperator((n, n), dtype=np.float64, matvec=lambda r: vcycle.matvec(
+        r.astype(np.float32)).astype(np.float64) / scale)
 
 
 def solve_with(A: sp.csr_matrix, b: np.ndarray, B: np.ndarray, variant: str) -> dict:
     """One solve with ``variant``: its phases' times, iterations and hierarchy."""
-    import pyamg
-
-    matrix_format, settings, accelerator = VARIANTS[variant]
-    start = time.perf_counter()
-    M = sp.bsr_matrix(A, blocksize=(3, 3)) if matrix_format == "bsr" else A
+    chosen = VARIANTS[variant]
+    start, start_cpu = time.perf_counter(), time.process_time()
+    M, near_null = A, B
+    if chosen.single_precision:  # scaled to unit diagonal mean: float32's range is 1e±38
+        scale = float(A.diagonal().mean())
+        M, near_null = (A * (1.0 / scale)).astype(np.float32), B.astype(np.float32)
+    if chosen.matrix_format == "bsr":
+        M = sp.bsr_matrix(M, blocksize=(3, 3))
     converted = time.perf_counter()
-    hierarchy = pyamg.smoothed_aggregation_solver(M, B=B, symmetry="hermitian", **settings)
+    hierarchy = build_hierarchy(M, near_null, chosen)
     built = time.perf_counter()
+    preconditioner = hierarchy.aspreconditioner(cycle="V")
+    if chosen.single_precision:
+        preconditioner = single_precision_preconditioner(hierarchy, A.shape[0], scale)
     iterations = 0
 
     def count(_):
         nonlocal iterations
         iterations += 1
 
-    if accelerator == "pyamg-cg":
+    if chosen.accelerator == "pyamg-cg":
         residuals: list[float] = []
         x = hierarchy.solve(b, tol=RTOL, accel="cg", maxiter=2000, residuals=residuals)
         iterations = len(residuals) - 1
     else:
         tolerance = "rtol" if "rtol" in inspect.signature(spla.cg).parameters else "tol"
-        x, _ = spla.cg(A, b, M=hierarchy.aspreconditioner(cycle="V"), maxiter=2000,
+        x, _ = spla.cg(A, b, M=preconditioner, maxiter=2000,
                        callback=count, atol=0.0, **{tolerance: RTOL})
-    solved = time.perf_counter()
+    solved, solved_cpu = time.perf_counter(), time.process_time()
     return {"convert s": converted - start, "setup s": built - converted,
-            "cg s": solved - built, "total s": solved - start, "its": iterations,
+            "cg s": solved - built, "total s": solved - start,
+            "total cpu s": solved_cpu - start_cpu, "its": iterations,
             "levels": len(hierarchy.levels),
             "op. complexity": hierarchy.operator_complexity(),
             "residual": relative_residual(A, x, b)}

@@ -61,18 +61,35 @@ def direct_solve(A: sp.spmatrix, b: np.ndarray) -> tuple[np.ndarray, SolverInfo]
 #: 7, 21, 18 at aspect ratios 1, 4, 16, which that study's trend does not expect.
 AMG_SETTINGS_3D = {"strength": ("symmetric", {"theta": 0.02}), "improve_candidates": None}
 
+#: The 3D V-cycle's smoother (pre and post, every level): one symmetric point Gauss-Seidel
+#: sweep on each level's matrix as CSR. pyamg relaxes a BSR level with its 3×3 block
+#: Gauss-Seidel, twice as dear per sweep as the point sweep on the same matrix in CSR, for
+#: the same iteration count within one or two (docs/decisions.md, benchmarks/amg_settings.py).
+RELAXATION_3D = ("gauss_seidel", {"sweep": "symmetric"})
+
 
 def amg_hierarchy(A: sp.spmatrix, near_nullspace: np.ndarray, blocksize: int = 1):
     """pyamg smoothed aggregation of SPD A with the near-null space B (AMG_SETTINGS_3D
-    for 3 dofs per node, pyamg's defaults otherwise)."""
-    import pyamg
+    for 3 dofs per node, pyamg's defaults otherwise).
 
-    if blocksize > 1 and A.shape[0] % blocksize == 0:
-        A = sp.bsr_matrix(A, blocksize=(blocksize, blocksize))
-    else:
-        A = sp.csr_matrix(A)
+    In 3D the hierarchy is built on BSR (aggregates of whole nodes) and then relaxed on
+    CSR (RELAXATION_3D): every level's matrix is converted once, the finest is A itself.
+    """
+    import pyamg
+    from pyamg.relaxation.smoothing import change_smoothers
+
+    A = sp.csr_matrix(A)
+    blocked = blocksize > 1 and A.shape[0] % blocksize == 0
     settings = AMG_SETTINGS_3D if blocksize == 3 else {}
-    return pyamg.smoothed_aggregation_solver(A, B=near_nullspace, symmetry="hermitian", **settings)
+    hierarchy = pyamg.smoothed_aggregation_solver(
+        sp.bsr_matrix(A, blocksize=(blocksize, blocksize)) if blocked else A,
+        B=near_nullspace, symmetry="hermitian", **settings)
+    if blocked and blocksize == 3:
+        hierarchy.levels[0].A = A
+        for level in hierarchy.levels[1:]:
+            level.A = level.A.tocsr()
+        change_smoothers(hierarchy, RELAXATION_3D, RELAXATION_3D)
+    return hierarchy
 
 
 def cg_amg_solve(A: sp.spmatrix, b: np.ndarray, near_nullspace: np.ndarray,

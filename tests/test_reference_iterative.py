@@ -9,12 +9,15 @@ matrix from eigsh; a 1.01 factor covers ‖u_lu‖ vs ‖x*‖ and eigsh's own t
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from femcheck.contracts.problem import Dirichlet, Material, Problem, Traction
+from femcheck.contracts.rigid_modes import rigid_body_modes
 from femcheck.contracts.validation import constrained_dofs
 from femcheck.reference import external_force, solve, stiffness_matrix
 from femcheck.reference.constraints import elimination_system
+from femcheck.reference.linear_solvers import amg_hierarchy
 from femcheck.reference.samples import box_mesh
 
 
@@ -56,3 +59,40 @@ def test_auto_picks_direct_for_small_problems():
     assert solution.solver.name == "superlu" and solution.solver.iterations is None
     assert set(solution.timings) == {"assembly", "solve", "postprocess"}
     assert solution.peak_memory_mb > 0 and {"numpy", "scipy", "pyamg"} <= set(solution.versions)
+
+
+def test_3d_hierarchy_aggregates_nodes_and_relaxes_on_csr_by_point_gauss_seidel():
+    """Built on BSR (aggregates of whole nodes: P maps 6 rigid modes per aggregate to 3 dofs
+    per node, 3×6 blocks; dof-wise aggregation gives 1×6), relaxed on CSR levels by
+    symmetric point Gauss-Seidel (RELAXATION_3D), the finest level A's own arrays."""
+    problem = clamped_block()
+    dofs, values = constrained_dofs(problem)
+    A, _ = elimination_system(stiffness_matrix(problem), external_force(problem), dofs, values)
+    hierarchy = amg_hierarchy(A, rigid_body_modes(problem.mesh.points), blocksize=3)
+    assert hierarchy.levels[0].P.blocksize == (3, 6)
+    assert len(hierarchy.levels) >= 2
+    assert all(sp.isspmatrix_csr(level.A) for level in hierarchy.levels)
+    assert np.shares_memory(hierarchy.levels[0].A.data, A.data)
+    for level in hierarchy.levels[:-1]:
+        for smoother in (level.presmoother, level.postsmoother):
+            assert smoother.__name__ == "gauss_seidel"
+            assert smoother.keywords["sweep"] == "symmetric"
+    # the Galerkin coarse operators are unchanged by the conversion: R A P on level 0
+    coarse = (hierarchy.levels[0].R @ A @ hierarchy.levels[0].P).toarray()
+    assert np.allclose(hierarchy.levels[1].A.toarray(), coarse, rtol=1e-12,
+                       atol=1e-12 * np.abs(coarse).max())
+
+
+def test_2d_hierarchy_keeps_pyamg_defaults():
+    """2D keeps pyamg's block Gauss-Seidel on BSR (the stress study's trend was measured
+    with it)."""
+    from femcheck.reference.samples import rectangle_mesh
+
+    mesh = rectangle_mesh(12, 6)
+    problem = Problem("strip", 0, mesh, Material(E=1.0, nu=0.3),
+                      dirichlet=(Dirichlet("left", (0, 1)),))
+    dofs, values = constrained_dofs(problem)
+    A, _ = elimination_system(stiffness_matrix(problem), external_force(problem), dofs, values)
+    hierarchy = amg_hierarchy(A, rigid_body_modes(mesh.points), blocksize=2)
+    assert sp.isspmatrix_bsr(hierarchy.levels[0].A)
+    assert hierarchy.levels[0].presmoother.__name__ == "block_gauss_seidel"
