@@ -12,6 +12,10 @@ normal of that surface to second order. A group with a corner (two facets meetin
 at more than ``CORNER_DEGREES``) has no normal there, and is refused: split it into groups
 without corners.
 
+In a case file with a ``[dynamics]`` table, loads and prescribed values may use time ``t``:
+the functions below then take the ``time`` to evaluate at (None: a static value, where t
+is an error naming the key).
+
 Faults raise ``FieldError(key, message)``; ``cases.mesh_file`` adds the file's name.
 """
 
@@ -32,40 +36,43 @@ CORNER_DEGREES = 30.0
 class FieldError(ValueError):
     """A value that cannot become a field; ``key`` is its key path in the description."""
 
-    def __init__(self, key: str, message: str):
+    def __init__(self, key: str, message: str, token: str | None = None):
         super().__init__(message)
-        self.key = key
+        self.key, self.token = key, token
 
 
-def expression(text: str, constants: Mapping[str, float], key: str) -> Expression:
-    """``text`` parsed, or FieldError naming ``key`` and the offending token."""
+def expression(text: str, constants: Mapping[str, float], key: str,
+               time: bool = False) -> Expression:
+    """``text`` parsed (``t`` a name iff ``time``), or FieldError naming ``key`` and the
+    offending token."""
     try:
-        return parse_expression(text, constants)
+        return parse_expression(text, constants, time=time)
     except ExpressionError as error:
-        raise FieldError(key, str(error)) from None
+        raise FieldError(key, str(error), error.token) from None
 
 
 def scalar_field(value: float | str, points: np.ndarray, constants: Mapping[str, float],
-                 key: str) -> np.ndarray:
-    """A number or an expression at every point: (n,), finite, else FieldError."""
+                 key: str, time: float | None = None) -> np.ndarray:
+    """A number or an expression at every point (at ``time``): (n,), finite, else FieldError."""
     if not isinstance(value, str):
         return np.full(len(points), float(value))
-    parsed = expression(value, constants, key)
+    parsed = expression(value, constants, key, time is not None)
     try:
-        values = parsed.values(points)
+        values = parsed.values(points, time)
     except ExpressionError as error:
         raise FieldError(key, str(error)) from None
     bad = np.flatnonzero(~np.isfinite(values))
     if bad.size:
+        when = "" if time is None else f" at t = {time:g}"
         raise FieldError(key, f"{value!r} is not finite at the point {points[bad[0]].tolist()} "
-                         f"(node {bad[0]}; {bad.size} such nodes)")
+                         f"(node {bad[0]}; {bad.size} such nodes){when}")
     return values
 
 
 def vector_field(values: list[Any], points: np.ndarray, constants: Mapping[str, float],
-                 key: str) -> np.ndarray:
+                 key: str, time: float | None = None) -> np.ndarray:
     """One number or expression per component at every point: (n, len(values))."""
-    return np.column_stack([scalar_field(value, points, constants, f"{key}[{k}]")
+    return np.column_stack([scalar_field(value, points, constants, f"{key}[{k}]", time)
                             for k, value in enumerate(values)])
 
 
@@ -88,7 +95,8 @@ def outward_normals(mesh: Mesh, facets: np.ndarray) -> np.ndarray:
 
 
 def pressure_traction(pressure: float | str, mesh: Mesh, group: str,
-                      constants: Mapping[str, float], key: str) -> np.ndarray:
+                      constants: Mapping[str, float], key: str,
+                      time: float | None = None) -> np.ndarray:
     """The traction field −p n (n_nodes, dim) of a pressure on ``group`` (module docstring)."""
     facets = mesh.boundaries[group]
     normals = outward_normals(mesh, facets)
@@ -112,7 +120,7 @@ def pressure_traction(pressure: float | str, mesh: Mesh, group: str,
                          f"({mesh.points[node].tolist()}: a facet normal {angle:.0f}° from the "
                          f"averaged normal, more than {CORNER_DEGREES:.0f}°), where a pressure "
                          "has no direction; split the group at its corners")
-    p = scalar_field(pressure, mesh.points, constants, key)
+    p = scalar_field(pressure, mesh.points, constants, key, time)
     return -p[:, None] * nodal
 
 

@@ -6,7 +6,9 @@ whitelist is accepted: numbers, the coordinates ``x``, ``y``, ``z``, named const
 file's ``constants`` table, E and nu), ``+ - * / **``, unary minus and the functions in
 ``FUNCTIONS``. Anything else (attributes, subscripts, comparisons, other names or calls) is
 an ``ExpressionError`` naming the offending token; nothing is ever passed to ``eval``.
-Time ``t`` is refused with its own reason: every case file is a static problem (``TIME``).
+Time ``t`` is a name only where time exists (``parse_expression(..., time=True)``: the
+loads, prescribed values and initial state of a case file with a ``[dynamics]`` table);
+elsewhere it is refused with its own reason, naming the token (``TIME``).
 
 ``Expression.values(points)`` evaluates on (n, dim) coordinates; ``Expression.gradient``
 evaluates the exact derivative by forward-mode differentiation (a value and its gradient
@@ -23,10 +25,8 @@ import numpy as np
 
 COORDINATES = ("x", "y", "z")
 
-#: time: not a name of a case file's expressions. A case file is solved as a static problem
-#: (femcheck run); the dynamics (femcheck dynamics) take only its built-in scenes, whose
-#: load in time is a fixed field times a load schedule of t (reference.dynamics), never
-#: a field of x and t.
+#: time: a name of an expression only where time exists (a case file's [dynamics]: its
+#: loads and prescribed values, evaluated at each time step); in a static case it is refused.
 TIME = "t"
 
 
@@ -136,19 +136,19 @@ class Expression:
     constants: Mapping[str, float] = field(default_factory=dict)
     tree: ast.expr = field(default=None, compare=False, repr=False)
 
-    def values(self, points: np.ndarray) -> np.ndarray:
-        """The expression at each of the (n, dim) points: (n,) floats."""
+    def values(self, points: np.ndarray, t: float | None = None) -> np.ndarray:
+        """The expression at each of the (n, dim) points (at time ``t``): (n,) floats."""
         points = np.asarray(points, dtype=float)
         with np.errstate(all="ignore"):  # a domain fault shows as non-finite, named by callers
-            result = self._evaluate(self.tree, points, None)
+            result = self._evaluate(self.tree, points, None, t)
         return np.broadcast_to(np.asarray(result, dtype=float), (len(points),)).copy()
 
-    def gradient(self, points: np.ndarray) -> np.ndarray:
-        """The exact gradient at each of the (n, dim) points: (n, dim)."""
+    def gradient(self, points: np.ndarray, t: float | None = None) -> np.ndarray:
+        """The exact gradient in space at each of the (n, dim) points: (n, dim)."""
         points = np.asarray(points, dtype=float)
         n, dim = points.shape
         with np.errstate(all="ignore"):
-            result = self._evaluate(self.tree, points, dim)
+            result = self._evaluate(self.tree, points, dim, t)
         return _lift(result, n, dim).grad.copy()
 
     @property
@@ -156,7 +156,14 @@ class Expression:
         return any(isinstance(node, ast.Name) and node.id in COORDINATES
                    for node in ast.walk(self.tree))
 
-    def _evaluate(self, node: ast.expr, points: np.ndarray, dim: int | None):
+    @property
+    def uses_time(self) -> bool:
+        """Whether ``t`` is time here (not a constant of that name)."""
+        return TIME not in self.constants and any(
+            isinstance(node, ast.Name) and node.id == TIME for node in ast.walk(self.tree))
+
+    def _evaluate(self, node: ast.expr, points: np.ndarray, dim: int | None,
+                  t: float | None):
         n = len(points)
         if isinstance(node, ast.Constant):
             return float(node.value)
@@ -169,21 +176,29 @@ class Expression:
                 if dim is None:
                     return points[:, axis]
                 return Dual(points[:, axis], np.eye(dim)[axis][None, :].repeat(n, axis=0))
+            if node.id == TIME and TIME not in self.constants:
+                if t is None:
+                    raise ExpressionError(self.text, TIME, "'t' (time) needs a time to be "
+                                          "evaluated at")
+                return float(t)
             return float(self.constants.get(node.id, CONSTANTS.get(node.id)))
         if isinstance(node, ast.UnaryOp):
-            operand = self._evaluate(node.operand, points, dim)
+            operand = self._evaluate(node.operand, points, dim, t)
             if isinstance(node.op, ast.UAdd):
                 return operand
             return Dual(-operand.value, -operand.grad) if isinstance(operand, Dual) else -operand
         if isinstance(node, ast.BinOp):
-            return _binary(node.op, self._evaluate(node.left, points, dim),
-                           self._evaluate(node.right, points, dim), n, dim or 0)
+            return _binary(node.op, self._evaluate(node.left, points, dim, t),
+                           self._evaluate(node.right, points, dim, t), n, dim or 0)
         function, _ = FUNCTIONS[node.func.id]
-        return function(*(self._evaluate(arg, points, dim) for arg in node.args))
+        return function(*(self._evaluate(arg, points, dim, t) for arg in node.args))
 
 
-def parse_expression(text: str, constants: Mapping[str, float] | None = None) -> Expression:
-    """``text`` parsed against the grammar (module docstring); ExpressionError otherwise."""
+def parse_expression(text: str, constants: Mapping[str, float] | None = None, *,
+                     time: bool = False) -> Expression:
+    """``text`` parsed against the grammar (module docstring); ExpressionError otherwise.
+
+    ``time``: whether ``t`` (time) is a name here; a constant named t is always a constant."""
     constants = dict(constants or {})
     try:
         tree = ast.parse(text.strip(), mode="eval").body
@@ -194,22 +209,24 @@ def parse_expression(text: str, constants: Mapping[str, float] | None = None) ->
     called = {id(node.func) for node in ast.walk(tree) if isinstance(node, ast.Call)}
     for node in ast.walk(tree):
         if id(node) not in called:  # a function's name is checked with its call
-            _check_node(node, text, constants)
+            _check_node(node, text, constants, time)
     return Expression(text, constants, tree)
 
 
-def _check_node(node: ast.AST, text: str, constants: Mapping[str, float]) -> None:
+def _check_node(node: ast.AST, text: str, constants: Mapping[str, float], time: bool) -> None:
     token = ast.get_source_segment(text.strip(), node) or type(node).__name__
     if isinstance(node, ast.Constant):
         if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
             raise ExpressionError(text, token, f"{token} is not a number")
     elif isinstance(node, ast.Name):
-        if node.id == TIME and TIME not in constants:
+        if node.id == TIME and TIME not in constants and not time:
             raise ExpressionError(text, node.id, "'t' (time) is for dynamics only, and a case "
-                                  "file is a static problem: its loads and prescribed values "
-                                  "are fields of x, y, z (docs/case-files.md, 'Time')")
-        if node.id not in COORDINATES and node.id not in constants and node.id not in CONSTANTS:
-            known = sorted({*COORDINATES, *constants, *CONSTANTS})
+                                  "file is a static problem without a [dynamics] table: its "
+                                  "values are then fields of x, y, z (docs/case-files.md, "
+                                  "'Time')")
+        if (node.id not in COORDINATES and node.id not in constants and node.id not in CONSTANTS
+                and not (time and node.id == TIME)):
+            known = sorted({*COORDINATES, *constants, *CONSTANTS, *((TIME,) if time else ())})
             raise ExpressionError(text, node.id, f"unknown name {node.id!r} (known: "
                                   f"{', '.join(known)})")
     elif isinstance(node, ast.BinOp):

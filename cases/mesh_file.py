@@ -19,8 +19,13 @@ Nodes used by no domain cell (gmsh geometry points) are dropped and the rest ren
 cells are reordered to positive orientation, since node-order conventions differ between
 mesh generators (a folded mesh is then rejected by the validator's tangle check).
 
+A ``[dynamics]`` table (``DYNAMICS_KEYS``) makes it a dynamics case as well
+(``cases.case_dynamics``): its loads and prescribed values may then use time ``t``, and the
+builder evaluates them at a given ``time``; without one, ``t`` is an error naming the key.
+
 Every key is declared below (``TOP_KEYS``, ``DIRICHLET_KEYS``, ``TRACTION_KEYS``,
-``PROBE_KEYS``, ``EXACT_KEYS``, ``PUBLISHED_KEYS``: what it must be, required or not), and
+``PROBE_KEYS``, ``EXACT_KEYS``, ``PUBLISHED_KEYS``, ``DYNAMICS_KEYS``: what it must be,
+required or not), and
 the checks that need the mesh (lengths per dimension, components, group names, probe
 nodes) follow it. Any fault in the
 description, its syntax or the mesh file raises ``CaseFileError`` naming the file, the
@@ -49,7 +54,7 @@ from femcheck.cases.case_fields import (
     pressure_traction,
     vector_field,
 )
-from femcheck.cases.expressions import CONSTANTS, COORDINATES, FUNCTIONS
+from femcheck.cases.expressions import CONSTANTS, COORDINATES, FUNCTIONS, TIME
 from femcheck.cases.meshes import node_at, orient
 from femcheck.cases.registry import CaseError, build, case, is_number
 from femcheck.contracts.geometry import boundary_facets
@@ -168,6 +173,33 @@ TOP_KEYS = {
                          lambda v: isinstance(v, dict)),
     "orders": Key("a table of error = expected convergence order ([orders])",
                   lambda v: isinstance(v, dict)),
+    "dynamics": Key("a table with the time stepping ([dynamics])", lambda v: isinstance(v, dict)),
+}
+# the fixed-step integrators of reference.dynamics, which femcheck dynamics runs on every
+# framework's matrices alike ("ivp" is not one: its adaptive steps follow each code's
+# round-off, so two codes' trajectories would differ at its rtol, not at round-off)
+DYNAMICS_METHODS = ("implicit_euler", "explicit_euler")
+DYNAMICS_KEYS = {
+    "dt": Key("the time step (a number > 0)", lambda v: _finite(v) and v > 0, required=True),
+    "t_end": Key("the end time (a number > 0, a whole number of steps dt)",
+                 lambda v: _finite(v) and v > 0),
+    "steps": Key("the number of time steps (an integer ≥ 1)", lambda v: _integer(v) and v >= 1),
+    "method": Key(f"the time integrator, one of {list(DYNAMICS_METHODS)}",
+                  lambda v: v in DYNAMICS_METHODS),
+    "mass": Key('"consistent" or "lumped"', lambda v: v in ("consistent", "lumped")),
+    "rho": Key("the density (a number > 0)", lambda v: _finite(v) and v > 0),
+    "damping": Key("Kelvin–Voigt damping, a table { c = <number ≥ 0>, nu_vis = <number in "
+                   "(-1, 0.5)> }",
+                   lambda v: isinstance(v, dict) and set(v) == {"c", "nu_vis"}
+                   and _non_negative(v["c"]) and _finite(v["nu_vis"])
+                   and -1 < v["nu_vis"] < 0.5),
+    "alpha": Key("Baumgarte's α of explicit_euler and ivp (a number ≥ 0, 1/time)",
+                 _non_negative),
+    "initial_displacement": Key("a list of numbers or expressions of x, y, z, one per "
+                                "component", _list_of(_number_or_expression)),
+    "initial_velocity": Key("a list of numbers or expressions of x, y, z, one per component",
+                            _list_of(_number_or_expression)),
+    "probe": Key("the name of a displacement probe at a node, compared over time", _name),
 }
 # the errors whose convergence order a case file may declare (besides probe:<name>:error)
 ORDER_ERRORS = ("l2_error", "h1_error", "energy_error")
@@ -279,6 +311,12 @@ def read_description(path: Path) -> dict:
     if "strain_energy" in description:
         check_table(description["strain_energy"], PUBLISHED_KEYS, path, "strain_energy",
                     "a [strain_energy] table")
+    if "dynamics" in description:
+        check_table(description["dynamics"], DYNAMICS_KEYS, path, "dynamics",
+                    "a [dynamics] table")
+        if ("t_end" in description["dynamics"]) == ("steps" in description["dynamics"]):
+            raise CaseFileError(path, "dynamics", "expected exactly one of t_end and steps "
+                                "(how long the motion is integrated)")
     _check_family(description, path)
     _check_constants(description, path)
     _check_orders(description, path)
@@ -367,6 +405,9 @@ def _check_constants(description: dict, path: Path) -> None:
             raise CaseFileError(path, f"constants.{name}", "expected a name that is not a "
                                 f"coordinate, function or built-in constant "
                                 f"({', '.join((*COORDINATES, *CONSTANTS, 'E', 'nu'))})")
+        if name == TIME and "dynamics" in description:
+            raise CaseFileError(path, f"constants.{name}", "t is time in a case file with a "
+                                "[dynamics] table; name the constant otherwise")
 
 
 def family_levels(description: dict) -> tuple[int, ...]:
@@ -525,7 +566,27 @@ def _group(item: dict, mesh: Mesh, path: Path, where: str) -> str:
     return name
 
 
-def _dirichlet(item: dict, mesh: Mesh, path: Path, k: int, constants: dict) -> Dirichlet:
+@dataclass(frozen=True)
+class _Values:
+    """What a value of the description is evaluated with: the constants, and the time
+    (None: static, ``t`` refused; ``dynamic``: the file has a [dynamics] table)."""
+
+    constants: dict
+    time: float | None = None
+    dynamic: bool = False
+
+
+def _field_error(path: Path, error: FieldError, values: _Values) -> CaseFileError:
+    """The FieldError as a CaseFileError; ``t`` in a dynamics case solved statically says
+    where its time is."""
+    if error.token == TIME and values.dynamic and values.time is None:
+        return CaseFileError(path, error.key, "uses t (time): this is a dynamics case "
+                             "([dynamics]), solved over time by femcheck dynamics "
+                             "--case-file; a static solve (femcheck run) has no time")
+    return CaseFileError(path, error.key, str(error))
+
+
+def _dirichlet(item: dict, mesh: Mesh, path: Path, k: int, constants: _Values) -> Dirichlet:
     where, dim = f"dirichlet[{k}]", mesh.dim
     boundary = _group(item, mesh, path, where)
     components = tuple(item.get("components", range(dim)))
@@ -544,15 +605,16 @@ def _dirichlet(item: dict, mesh: Mesh, path: Path, k: int, constants: dict) -> D
     return Dirichlet(boundary, components, values)
 
 
-def _field(make, value, mesh: Mesh, constants: dict, path: Path, where: str) -> np.ndarray:
-    """``make(value, mesh.points, constants, where)``, its FieldError as a CaseFileError."""
+def _field(make, value, mesh: Mesh, values: _Values, path: Path, where: str) -> np.ndarray:
+    """``make(value, mesh.points, constants, where, time)``, its FieldError as a
+    CaseFileError."""
     try:
-        return make(value, mesh.points, constants, where)
+        return make(value, mesh.points, values.constants, where, values.time)
     except FieldError as error:
-        raise CaseFileError(path, error.key, str(error)) from None
+        raise _field_error(path, error, values) from None
 
 
-def _traction(item: dict, mesh: Mesh, path: Path, k: int, constants: dict) -> Traction:
+def _traction(item: dict, mesh: Mesh, path: Path, k: int, constants: _Values) -> Traction:
     where = f"tractions[{k}]"
     group = _group(item, mesh, path, where)
     if "value" not in item and "pressure" not in item:
@@ -563,10 +625,11 @@ def _traction(item: dict, mesh: Mesh, path: Path, k: int, constants: dict) -> Tr
                             "pressure, not both")
     if "pressure" in item:
         try:
-            return Traction(group, pressure_traction(item["pressure"], mesh, group, constants,
-                                                     f"{where}.pressure"))
+            return Traction(group, pressure_traction(item["pressure"], mesh, group,
+                                                     constants.constants, f"{where}.pressure",
+                                                     constants.time))
         except FieldError as error:
-            raise CaseFileError(path, error.key, str(error)) from None
+            raise _field_error(path, error, constants) from None
     constant = _vector(item["value"], mesh.dim, path, f"{where}.value")
     if constant is not None:  # a constant stays a constant vector
         return Traction(group, constant)
@@ -654,6 +717,7 @@ def _published(description: dict, path: Path) -> tuple[ReferenceValue, ...]:
 
 
 def _material(description: dict, dim: int, path: Path) -> Material:
+    """E, ν, the plane mode and thickness, and the [dynamics] density (1 without one)."""
     if dim == 2 and "plane" not in description:
         raise CaseFileError(path, "plane", 'missing; a 2D mesh needs plane = "strain" or '
                             '"stress"')
@@ -662,10 +726,11 @@ def _material(description: dict, dim: int, path: Path) -> Material:
             raise CaseFileError(path, key, f"only for 2D meshes; this mesh is 3D (remove "
                                 f"{key})")
     return Material(E=description["E"], nu=description["nu"], plane=description.get("plane"),
-                    thickness=description.get("thickness", 1.0))
+                    thickness=description.get("thickness", 1.0),
+                    rho=description.get("dynamics", {}).get("rho", 1.0))
 
 
-def _body_force(description: dict, mesh: Mesh, constants: dict, path: Path) -> BodyForce:
+def _body_force(description: dict, mesh: Mesh, constants: _Values, path: Path) -> BodyForce:
     body = description["body_force"]
     constant = _vector(body, mesh.dim, path, "body_force")
     if constant is not None:
@@ -684,8 +749,9 @@ def _exact(description: dict, dim: int, constants: dict, path: Path):
 
 @case("mesh_file", dims=0, levels=(), has_exact=False,
       description="a mesh file (via meshio) with a TOML/JSON description of the problem")
-def mesh_file(level: int, *, path: str) -> Problem:
-    """The case described by the description file at ``path``, at one of its levels."""
+def mesh_file(level: int, *, path: str, time: float | None = None) -> Problem:
+    """The case described by the description file at ``path``, at one of its levels; a
+    dynamics case's loads and prescribed values at ``time`` (None: static, no ``t``)."""
     path = Path(path)
     description = read_description(path)
     levels = family_levels(description)
@@ -696,14 +762,11 @@ def mesh_file(level: int, *, path: str) -> Problem:
     mesh, renumber = mesh_from_file(path.parent / name, description, path)
     dim = mesh.dim
     constants = expression_constants(description)
+    if time is not None and "dynamics" not in description:
+        raise CaseError(f"{path}: time = {time!r}: this case file has no [dynamics] table")
     return Problem(
         name="mesh_file", level=level, mesh=mesh, material=_material(description, dim, path),
-        dirichlet=tuple(_dirichlet(item, mesh, path, k, constants)
-                        for k, item in enumerate(description.get("dirichlet", []))),
-        tractions=tuple(_traction(item, mesh, path, k, constants)
-                        for k, item in enumerate(description.get("tractions", []))),
-        body_forces=((_body_force(description, mesh, constants, path),)
-                     if "body_force" in description else ()),
+        **loads_at(description, mesh, path, time),
         exact=_exact(description, dim, constants, path),
         probes={name: _probe(name, item, mesh, renumber, path)
                 for name, item in description.get("probes", {}).items()},
@@ -712,6 +775,20 @@ def mesh_file(level: int, *, path: str) -> Problem:
         description=f"{name}: {mesh.n_cells} {DOMAIN[dim]} cells, groups "
                     f"{sorted(mesh.boundaries)}",
     )
+
+
+def loads_at(description: dict, mesh: Mesh, path: Path, time: float | None) -> dict:
+    """The Problem's Dirichlet conditions, tractions and body forces (its keyword arguments)
+    with their expressions evaluated at ``time`` (None: static)."""
+    values = _Values(expression_constants(description), time, "dynamics" in description)
+    return {
+        "dirichlet": tuple(_dirichlet(item, mesh, path, k, values)
+                           for k, item in enumerate(description.get("dirichlet", []))),
+        "tractions": tuple(_traction(item, mesh, path, k, values)
+                           for k, item in enumerate(description.get("tractions", []))),
+        "body_forces": ((_body_force(description, mesh, values, path),)
+                        if "body_force" in description else ()),
+    }
 
 
 def load_case(path: str | Path, level: int = 0) -> Problem:

@@ -12,6 +12,13 @@ C = λ_c J^λ + μ_c J^μ the Kelvin–Voigt damping matrix (``damping_matrix``)
 - "implicit_euler": the ETH minimisation of f_dyn (see ``ImplicitEuler``), constraints by
   elimination.
 
+The load f_ext(t) (``ExternalLoad``) is either a fixed field times a schedule, s(t) f, or a
+load field of x and t: the Problem at each time (``loads_at(t)``, e.g. a case file's
+expressions of t evaluated at the nodes), its P1 nodal fields integrated like a static
+load (``reference.loads``) and its Dirichlet values prescribed at that time; prescribed
+values that move need implicit Euler (elimination), Baumgarte's constraint would also
+need their time derivatives.
+
 Energy bookkeeping (``Trajectory``): kinetic T = ½vᵀMv, strain U = ½uᵀKu, viscous
 dissipation D = ∫vᵀCv dt, external work W = ∫f_ext(t)ᵀv dt, constraint (reaction) work
 W_c = ∫vᵀAλ_A dt, and for the Euler steppers the energy the scheme itself creates N. For
@@ -40,6 +47,90 @@ from femcheck.reference.material import effective_lame
 Method = Literal["implicit_euler", "explicit_euler", "ivp"]
 METHODS = ("implicit_euler", "explicit_euler", "ivp")
 LoadSchedule = Callable[[float], float]
+#: the Problem at a time: its nodal loads and Dirichlet values at t (mesh and material fixed)
+LoadsAt = Callable[[float], Problem]
+
+
+class ExternalLoad:
+    """f_ext(t) and the prescribed values ū(t) of a DynamicSystem.
+
+    Either the system's f times ``schedule(t)`` (the built-in scenes: one multiplication
+    per step), or ``vector(t)`` (n_dofs,) and ``prescribed(t)`` given at each time (a load
+    field of x and t), the last time's kept, since a step asks twice at the same t.
+    """
+
+    def __init__(self, system: DynamicSystem, schedule: LoadSchedule | None = None,
+                 vector: Callable[[float], np.ndarray] | None = None,
+                 prescribed: Callable[[float], np.ndarray] | None = None):
+        if schedule is not None and vector is not None:
+            raise ValueError("give a load schedule (times the fixed f) or a load vector of "
+                             "t, not both")
+        self.system, self.schedule = system, schedule or _constant
+        self._vector, self._prescribed = vector, prescribed
+        self._last: dict[str, tuple[float, np.ndarray]] = {}
+
+    @property
+    def fixed_prescribed(self) -> bool:
+        return self._prescribed is None
+
+    def _at(self, kind: str, function: Callable[[float], np.ndarray], t: float,
+            size: int) -> np.ndarray:
+        last = self._last.get(kind)
+        if last is not None and last[0] == t:
+            return last[1]
+        value = np.asarray(function(t), dtype=float)
+        if value.shape != (size,) or not np.isfinite(value).all():
+            raise ValueError(f"the {kind} at t = {t!r} must be {size} finite values, got "
+                             f"shape {value.shape}")
+        self._last[kind] = (t, value)
+        return value
+
+    def __call__(self, t: float) -> np.ndarray:
+        """f_ext(t)."""
+        if self._vector is None:
+            return _load_factor(self.schedule, t) * self.system.f
+        return self._at("load", self._vector, t, self.system.n_dofs)
+
+    def power(self, t: float, v: np.ndarray) -> float:
+        """f_ext(t)ᵀv (for the schedule, s(t)·(fᵀv): no vector made)."""
+        if self._vector is None:
+            return _load_factor(self.schedule, t) * float(self.system.f @ v)
+        return float(self(t) @ v)
+
+    def prescribed(self, t: float) -> np.ndarray:
+        """ū(t) at the constrained dofs."""
+        if self._prescribed is None:
+            return self.system.prescribed
+        return self._at("prescribed values", self._prescribed, t, self.system.constrained.size)
+
+    def check_fixed_prescribed(self, t: float, method: str) -> None:
+        """Baumgarte's constraint (explicit Euler, "ivp") holds fixed ū only."""
+        if self._prescribed is not None and not np.array_equal(self.prescribed(t),
+                                                               self.system.prescribed):
+            raise ValueError(f"{method}: the Dirichlet values change with time (at t = {t:g}); "
+                             "prescribed motion needs implicit_euler (constraints by "
+                             "elimination), Baumgarte's constraint would need ū'(t) and ū''(t)")
+
+
+def problem_loads(system: DynamicSystem, loads_at: LoadsAt) -> ExternalLoad:
+    """The ExternalLoad of a Problem given at each time: f_ext(t) the oracle's integral of
+    its nodal loads (``reference.loads``), ū(t) its Dirichlet values, one build per time."""
+    last: dict[float, Problem] = {}
+
+    def at(t: float) -> Problem:
+        if t not in last:
+            last.clear()
+            last[t] = loads_at(t)
+        return last[t]
+
+    def prescribed(t: float) -> np.ndarray:
+        dofs, values = constrained_dofs(at(t))
+        if not np.array_equal(dofs, system.constrained):
+            raise ValueError(f"loads_at({t!r}) constrains other dofs than at t = 0: only the "
+                             "Dirichlet values may change with time")
+        return values
+
+    return ExternalLoad(system, vector=lambda t: external_force(at(t)), prescribed=prescribed)
 
 
 def damping_matrix(problem: Problem, c: float, nu_vis: float) -> sp.csr_matrix:
@@ -68,15 +159,18 @@ def dynamic_system(problem: Problem, mass: str = "consistent",
 class BaumgarteAcceleration:
     """v̇ and the reactions Aλ_A from Hirai's saddle system, its matrix factorised once.
 
-    ``__call__(t, u, v)`` returns (v̇, A λ_A) for the load f_ext·schedule(t). ``scale``
+    ``__call__(t, u, v)`` returns (v̇, A λ_A) for the load f_ext(t) (an ``ExternalLoad``, or
+    a schedule of the fixed f). ``scale``
     multiplies A in the saddle matrix (its multipliers are λ_A/scale), so that its blocks
     are of one size (see reference.constraints.constraint_scale).
     """
 
-    def __init__(self, system: DynamicSystem, alpha: float, schedule: LoadSchedule):
+    def __init__(self, system: DynamicSystem, alpha: float,
+                 load: ExternalLoad | LoadSchedule | None = None):
         if not (np.isfinite(alpha) and alpha >= 0):
             raise ValueError(f"alpha (Baumgarte) = {alpha!r} must be finite and ≥ 0")
-        self.system, self.alpha, self.schedule = system, float(alpha), schedule
+        self.system, self.alpha = system, float(alpha)
+        self.load = load if isinstance(load, ExternalLoad) else ExternalLoad(system, load)
         self.scale = constraints.constraint_scale(system.M)
         A = self.scale * constraints.selection_matrix(system.constrained, system.n_dofs)
         saddle = sp.bmat([[system.M, -A], [-A.T, None]], format="csc")
@@ -84,7 +178,7 @@ class BaumgarteAcceleration:
 
     def __call__(self, t: float, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s, n = self.system, self.system.n_dofs
-        forces = -(s.K @ u) - s.damping_force(v) + _load_factor(self.schedule, t) * s.f
+        forces = -(s.K @ u) - s.damping_force(v) + self.load(t)
         fixed = s.constrained
         drift = 2 * self.alpha * v[fixed] + self.alpha**2 * (u[fixed] - s.prescribed)
         x = self._lu.solve(np.concatenate([forces, self.scale * drift]))
@@ -99,7 +193,7 @@ def first_order_rhs(problem: Problem, *, mass: str = "consistent",
                     ) -> Callable[[float, np.ndarray], np.ndarray]:
     """F(t, y) of ẏ = F(t, y), y = [u; v] (node-major), for scipy.integrate.solve_ivp."""
     acceleration = BaumgarteAcceleration(dynamic_system(problem, mass, damping), alpha,
-                                         load_schedule or _constant)
+                                         load_schedule)
     n = problem.n_dofs
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
@@ -123,8 +217,10 @@ class ImplicitEuler:
     the constraints is thus put back on them in the first step (no Baumgarte needed).
     """
 
-    def __init__(self, system: DynamicSystem, dt: float, schedule: LoadSchedule):
-        self.system, self.dt, self.schedule = system, dt, schedule
+    def __init__(self, system: DynamicSystem, dt: float,
+                 load: ExternalLoad | LoadSchedule | None = None):
+        self.system, self.dt = system, dt
+        self.load = load if isinstance(load, ExternalLoad) else ExternalLoad(system, load)
         S = system.M + dt**2 * system.K
         if system.C is not None:
             S = S + dt * system.C
@@ -136,9 +232,9 @@ class ImplicitEuler:
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(u_n, v_n, reactions Aλ_A) at t_next from (u_p, v_p)."""
         s, h = self.system, self.dt
-        rhs = h * (s.M @ v) + h**2 * (_load_factor(self.schedule, t_next) * s.f - s.K @ u)
+        rhs = h * (s.M @ v) + h**2 * (self.load(t_next) - s.K @ u)
         step = np.zeros_like(u)
-        step[s.constrained] = s.prescribed - u[s.constrained]
+        step[s.constrained] = self.load.prescribed(t_next) - u[s.constrained]
         step[self.free] = self._lu.solve((rhs - self.S @ step)[self.free])
         reactions = np.zeros_like(u)
         reactions[s.constrained] = ((self.S @ step - rhs)[s.constrained]) / h**2
@@ -190,11 +286,13 @@ def simulate(problem: Problem, *, t_end: float, dt: float, method: Method = "imp
              load_schedule: LoadSchedule | None = None, u0: np.ndarray | None = None,
              v0: np.ndarray | None = None, alpha: float = 10.0, record: str = "probes",
              record_every: int = 1, rtol: float = 1e-8, atol: float = 1e-12,
-             ivp_method: str = "DOP853") -> Trajectory:
+             ivp_method: str = "DOP853", loads_at: LoadsAt | None = None) -> Trajectory:
     """Integrate the Problem's motion from (u0, v0) (default: at rest, undeformed) to t_end.
 
     dt: the Euler step, or the sampling interval of "ivp" (whose own steps are adaptive,
         to ``rtol``/``atol`` with ``ivp_method``). load_schedule(t) scales f_ext (default 1).
+    loads_at: instead of a schedule, the Problem at each time t (its loads and Dirichlet
+        values at t, the same mesh, material and constrained dofs): a load field of x and t.
     damping: (c, ν_vis) for Kelvin–Voigt C, or None. alpha: Baumgarte's α (1/time) for
         "ivp" and "explicit_euler". record: "probes" or "all" (the full displacement
         history); every ``record_every``-th step is kept (energies accumulate every step).
@@ -212,20 +310,23 @@ def simulate(problem: Problem, *, t_end: float, dt: float, method: Method = "imp
     n_steps = int(round(t_end / dt))
     if n_steps < 1 or abs(n_steps * dt - t_end) > 1e-9 * t_end:
         raise ValueError(f"t_end = {t_end} must be a whole number of steps dt = {dt}")
-    schedule = load_schedule or _constant
+    if loads_at is not None and load_schedule is not None:
+        raise ValueError("give load_schedule (times the fixed f) or loads_at, not both")
     system = dynamic_system(problem, mass, damping)
+    load = (problem_loads(system, loads_at) if loads_at is not None
+            else ExternalLoad(system, load_schedule))
     u = _initial(u0, problem, "u0")
     v = _initial(v0, problem, "v0")
     # a trajectory records dofs: the nodal displacement probes (not points, ε or σ)
     probe_dofs = {name: p.node * problem.dim + p.component for name, p in problem.probes.items()
                   if p.is_nodal_displacement}
-    recorder = _Recorder(system, record, probe_dofs)
+    recorder = _Recorder(system, record, probe_dofs, load)
     info = {"n_steps": n_steps, "alpha": alpha, "damping": damping}
     if method == "ivp":
-        info["nfev"] = _integrate_ivp(system, recorder, u, v, n_steps, dt, alpha, schedule,
+        info["nfev"] = _integrate_ivp(system, recorder, u, v, n_steps, dt, alpha, load,
                                       rtol, atol, ivp_method, record_every)
     else:
-        _integrate_euler(system, recorder, u, v, n_steps, dt, method, alpha, schedule,
+        _integrate_euler(system, recorder, u, v, n_steps, dt, method, alpha, load,
                          record_every)
     return recorder.trajectory(method=method, mass=mass, dt=dt, info=info)
 
@@ -233,15 +334,20 @@ def simulate(problem: Problem, *, t_end: float, dt: float, method: Method = "imp
 def simulate_system(system: DynamicSystem, *, n_steps: int, dt: float,
                     method: Method = "implicit_euler", u0: np.ndarray, v0: np.ndarray,
                     probe_dofs: dict[str, int], load_schedule: LoadSchedule | None = None,
-                    alpha: float = 10.0, mass: str = "consistent", info: dict | None = None
-                    ) -> Trajectory:
+                    alpha: float = 10.0, mass: str = "consistent", info: dict | None = None,
+                    load: Callable[[float], np.ndarray] | None = None,
+                    prescribed: Callable[[float], np.ndarray] | None = None) -> Trajectory:
     """``simulate``'s Euler schemes on an assembled DynamicSystem (e.g. a framework's own
-    M, K, C), every step recorded: the same loop and energy account as ``simulate``."""
+    M, K, C), every step recorded: the same loop and energy account as ``simulate``.
+
+    load(t), prescribed(t): f_ext (n_dofs,) and ū at the constrained dofs at each time, in
+    place of the schedule of the system's f (a load field of x and t)."""
     if method not in ("implicit_euler", "explicit_euler"):
         raise ValueError(f"method must be 'implicit_euler' or 'explicit_euler', got {method!r}")
-    recorder = _Recorder(system, "probes", probe_dofs)
+    external = ExternalLoad(system, load_schedule if load is None else None, load, prescribed)
+    recorder = _Recorder(system, "probes", probe_dofs, external)
     _integrate_euler(system, recorder, np.array(u0, dtype=float), np.array(v0, dtype=float),
-                     n_steps, dt, method, alpha, load_schedule or _constant, 1)
+                     n_steps, dt, method, alpha, external, 1)
     return recorder.trajectory(method=method, mass=mass, dt=dt, info=info or {"n_steps": n_steps})
 
 
@@ -287,8 +393,9 @@ def _initial(value: np.ndarray | None, problem: Problem, name: str) -> np.ndarra
 class _Recorder:
     """Collects the sampled history and the running energy account."""
 
-    def __init__(self, system: DynamicSystem, record: str, probe_dofs: dict[str, int]):
-        self.system, self.record = system, record
+    def __init__(self, system: DynamicSystem, record: str, probe_dofs: dict[str, int],
+                 load: ExternalLoad):
+        self.system, self.record, self.load = system, record, load
         self.probe_dofs = probe_dofs  # name -> node-major dof
         self.rows: list[tuple] = []
         self.u = self.v = None
@@ -296,8 +403,13 @@ class _Recorder:
     def add(self, t: float, u: np.ndarray, v: np.ndarray, dissipated: float, work: float,
             constraint_work: float, numerical: float | None) -> None:
         s = self.system
+        if self.load.fixed_prescribed:
+            violation = s.violation(u)
+        else:
+            gap = u[s.constrained] - self.load.prescribed(t)
+            violation = float(np.abs(gap).max()) if gap.size else 0.0
         self.rows.append((t, 0.5 * v @ (s.M @ v), 0.5 * u @ (s.K @ u), dissipated, work,
-                          constraint_work, numerical, s.violation(u),
+                          constraint_work, numerical, violation,
                           u.copy() if self.record == "all" else u[list(self.probe_dofs.values())]))
         self.u, self.v = u, v
 
@@ -334,10 +446,10 @@ def _step_energies(system: DynamicSystem, du: np.ndarray, dv: np.ndarray) -> flo
 
 def _integrate_euler(system: DynamicSystem, recorder: _Recorder, u: np.ndarray, v: np.ndarray,
                      n_steps: int, dt: float, method: str, alpha: float,
-                     schedule: LoadSchedule, record_every: int) -> None:
+                     load: ExternalLoad, record_every: int) -> None:
     implicit = method == "implicit_euler"
-    step = (ImplicitEuler(system, dt, schedule) if implicit
-            else BaumgarteAcceleration(system, alpha, schedule))
+    step = (ImplicitEuler(system, dt, load) if implicit
+            else BaumgarteAcceleration(system, alpha, load))
     sign = -1.0 if implicit else 1.0
     D = W = Wc = N = 0.0
     recorder.add(0.0, u, v, D, W, Wc, N)
@@ -347,12 +459,13 @@ def _integrate_euler(system: DynamicSystem, recorder: _Recorder, u: np.ndarray, 
             u_new, v_new, reactions = step(t + dt, u, v)
             t_power, v_power = t + dt, v_new
         else:
+            load.check_fixed_prescribed(t, method)
             acceleration, reactions = step(t, u, v)
             u_new, v_new = u + dt * v, v + dt * acceleration
             t_power, v_power = t, v
         with np.errstate(over="ignore", invalid="ignore"):  # divergence is reported below
             D += dt * float(v_power @ system.damping_force(v_power))
-            W += dt * _load_factor(schedule, t_power) * float(system.f @ v_power)
+            W += dt * load.power(t_power, v_power)
             Wc += dt * float(reactions @ v_power)
             N += sign * _step_energies(system, u_new - u, v_new - v)
         if not (np.isfinite(v_new).all() and np.isfinite(N) and np.isfinite(D)):
@@ -364,18 +477,18 @@ def _integrate_euler(system: DynamicSystem, recorder: _Recorder, u: np.ndarray, 
 
 
 def _integrate_ivp(system: DynamicSystem, recorder: _Recorder, u: np.ndarray, v: np.ndarray,
-                   n_steps: int, dt: float, alpha: float, schedule: LoadSchedule, rtol: float,
+                   n_steps: int, dt: float, alpha: float, load: ExternalLoad, rtol: float,
                    atol: float, ivp_method: str, record_every: int) -> int:
     """solve_ivp on y = [u; v; D; W; W_c] (the energy integrals ride along as extra states);
     returns the number of right-hand-side evaluations."""
-    acceleration = BaumgarteAcceleration(system, alpha, schedule)
+    acceleration = BaumgarteAcceleration(system, alpha, load)
     n = system.n_dofs
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         u, v = y[:n], y[n:2 * n]
+        load.check_fixed_prescribed(t, "ivp")
         a, reactions = acceleration(t, u, v)
-        power = [float(v @ system.damping_force(v)),
-                 _load_factor(schedule, t) * float(system.f @ v), float(reactions @ v)]
+        power = [float(v @ system.damping_force(v)), load.power(t, v), float(reactions @ v)]
         return np.concatenate([v, a, power])
 
     sample = sorted(set(range(0, n_steps + 1, record_every)) | {n_steps})

@@ -77,6 +77,18 @@ def test_the_mesh_generator_reproduces_the_committed_meshes(tmp_path):
         assert (tmp_path / name).read_bytes() == (EXAMPLES / name).read_bytes(), name
 
 
+def test_the_forced_cantilever_dynamics_example_passes(tmp_path):
+    """examples/forced_cantilever: a tip load of t through femcheck dynamics --case-file,
+    each framework's trajectory within the scene's tolerance of the oracle's."""
+    report = tmp_path / "report"
+    status = main(["dynamics", "--case-file", str(EXAMPLES / "forced_cantilever" / "beam.toml"),
+                   "--adapters", ADAPTERS.split(",", 1)[1], "--report-dir", str(report)])
+    with open(report / "trajectories.csv") as file:
+        rows = list(csv.DictReader(file))
+    assert status == 0 and rows and all(row["agrees"] == "True" for row in rows), rows
+    assert {row["framework"] for row in rows} == set(ADAPTERS.split(","))
+
+
 def test_the_cantilever_frequencies_example_passes(capsys):
     import runpy
 

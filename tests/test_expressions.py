@@ -66,3 +66,28 @@ def test_a_coordinate_the_mesh_does_not_have_is_named():
     parsed = parse_expression("x + z")
     with pytest.raises(ExpressionError, match="'z' is not a coordinate of a 2D mesh"):
         parsed.values(POINTS[:, :2])
+
+
+def test_time_is_a_name_only_where_time_exists():
+    """t with time=True is evaluated at the given time (its gradient is in space only);
+    without it, t is refused naming the token; a t-expression needs a time to evaluate."""
+    parsed = parse_expression("x*sin(2*t) + t**2", time=True)
+    assert parsed.uses_time
+    x = POINTS[:, 0]
+    np.testing.assert_allclose(parsed.values(POINTS, 0.3), x * np.sin(0.6) + 0.09,
+                               rtol=1e-15, atol=0)
+    np.testing.assert_allclose(parsed.gradient(POINTS, 0.3)[:, 0], np.full(3, np.sin(0.6)),
+                               rtol=1e-15, atol=0)
+    with pytest.raises(ExpressionError, match="needs a time") as error:
+        parsed.values(POINTS)
+    assert error.value.token == "t"
+    with pytest.raises(ExpressionError, match="'t' \\(time\\) is for dynamics only") as error:
+        parse_expression("x*sin(2*t)")
+    assert error.value.token == "t"
+    assert not parse_expression("x*t", {"t": 2.0}).uses_time  # a constant named t
+
+
+def test_an_unknown_name_beside_time_is_named_and_t_listed_as_known():
+    with pytest.raises(ExpressionError, match=r"unknown name 'tau' \(known: .*\bt\b") as error:
+        parse_expression("sin(tau*t)", time=True)
+    assert error.value.token == "tau"

@@ -15,6 +15,12 @@ Every framework assembles its own K, M (consistent and lumped), C and f; then
   (``timoshenko_beam``, κ = 5/6; within ``TIMOSHENKO_BAND``) and Euler–Bernoulli's (the
   slender limit, reported).
 
+With ``--case-file FILE`` (a case file with a ``[dynamics]`` table, docs/case-files.md)
+the run is that file's instead: at each of its levels (or ``--levels``), each framework's
+matrices against the oracle's, and its trajectory (the file's integrator, mass, damping,
+initial state and loads of x and t, each framework assembling the same nodal fields at
+every step) against the oracle's.
+
 Exit status 1 when a trajectory or a frequency disagrees beyond its tolerance.
 """
 
@@ -36,9 +42,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``femcheck dynamics``."""
     parser.add_argument("--case", default="slender_cantilever",
                         help="the case of the frequency table (a built-in case)")
-    parser.add_argument("--levels", default="0,1,2,3",
+    parser.add_argument("--levels", default=None,
                         help="comma-separated levels of the frequency table (three or more "
-                             "give the Richardson limit)")
+                             "give the Richardson limit; default 0,1,2,3), or of --case-file "
+                             "(default: all of its levels)")
+    parser.add_argument("--adapters", default=None, metavar="A,B",
+                        help="comma-separated frameworks besides the oracle (default: every "
+                             "available one that assembles its own matrices)")
+    parser.add_argument("--case-file", type=Path, metavar="FILE",
+                        help="a case file with a [dynamics] table: its motion on every "
+                             "framework, in place of the built-in scenes")
     parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                         help="a parameter of the case (repeatable), as for run")
     parser.add_argument("--modes", type=int, default=3, help="the number of modes")
@@ -57,12 +70,14 @@ def run(args: argparse.Namespace) -> int:
     from femcheck.rendering import Section, Verdict, render_markdown, write_page
     from femcheck.usage import EXIT_FAIL, EXIT_PASS, UsageError, parse_levels, parse_params
 
-    levels = tuple(parse_levels(args.levels))  # a usage error before anything is computed
+    if getattr(args, "case_file", None) is not None:
+        return run_case_file(args)
+    levels = tuple(parse_levels("0,1,2,3" if args.levels is None else args.levels))
     params = parse_params(args.param)
     if args.modes < 1:
         raise UsageError(f"--modes must be at least 1, got {args.modes}")
     _check_case(args.case, levels[0], params)
-    frameworks = available_frameworks()
+    frameworks = _frameworks(args)
     missing = sorted(set(FRAMEWORKS) - set(frameworks))
     matrices = pd.concat([matrix_comparison(scene.problem, scene.damping or (20.0, 0.35),
                                             frameworks[1:])
@@ -100,12 +115,95 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_FAIL if disagreements else EXIT_PASS
 
 
+def run_case_file(args: argparse.Namespace) -> int:
+    """``femcheck dynamics --case-file FILE``: the file's matrices and trajectories at each of
+    its levels, every framework against the oracle; exit status 1 on a disagreement."""
+    from femcheck.cases.mesh_file import case_file_levels
+    from femcheck.cases.registry import CaseError
+    from femcheck.rendering import Section, Verdict, render_markdown, write_page
+    from femcheck.usage import EXIT_FAIL, EXIT_PASS, UsageError, parse_levels
+
+    from .scenes import case_file_scene
+
+    path = args.case_file
+    try:
+        available = case_file_levels(path)
+        levels = available if args.levels is None else tuple(parse_levels(args.levels))
+        unknown = sorted(set(levels) - set(available))
+        if unknown:
+            raise UsageError(f"--levels {args.levels}: {unknown} not levels of {path} (its "
+                             f"levels: {list(available)})")
+        scenes = [case_file_scene(path, level) for level in levels]
+    except CaseError as error:
+        raise UsageError(str(error)) from None
+    frameworks = _frameworks(args)
+    missing = sorted(set(FRAMEWORKS) - set(frameworks))
+    matrices = pd.concat([matrix_comparison(_peak_problem(scene), scene.damping or (20.0, 0.35),
+                                            frameworks[1:]).assign(case=scene.name)
+                          for scene in scenes])
+    trajectories = trajectory_comparison(tuple(scenes), frameworks)
+    disagreements = int((~trajectories["agrees"]).sum())
+    verdict = ("PASS: every framework agrees with the oracle" if not disagreements
+               else f"FAIL: {disagreements} trajectories beyond their tolerance")
+    first = scenes[0]
+    loads = ("its loads vary in time (fields of x and t): every framework assembles the same "
+             f"nodal fields at each step, through {first.loads_in_time.rank} load "
+             "field(s) (femcheck.dynamics_crosscheck.load_basis)"
+             if first.loads_in_time is not None else "its loads are constant in time")
+    title = f"{TITLE}: {path.name}"
+    sections = [
+        Section("", [Verdict(verdict, failed=bool(disagreements)),
+                     f"{first.method}, {first.mass} mass, dt = {first.dt:g}, "
+                     f"{first.n_steps} steps (t_end = {first.t_end:g}), damping "
+                     f"{first.damping or 'none'}; {loads}."]
+                + ([f"Not available here (left out): {', '.join(missing)}"] if missing else [])),
+        Section("Matrices against the oracle's (max-norm relative difference; f at the "
+                "step of the largest load)",
+                [matrices.pivot_table(index=["case", "level", "framework"], columns="matrix",
+                                      values="difference", sort=False).reset_index()]),
+        Section(f"Trajectories of probe {first.probe} (max over time)",
+                [trajectories.drop(columns=["probe_max", "energy_max"])]),
+    ]
+    print(render_markdown(title, sections))
+    folder = args.report_dir or Path("reports") / time.strftime("dynamics-%Y%m%d-%H%M%S")
+    write_page(folder, title, sections)
+    matrices.to_csv(folder / "matrices.csv", index=False)
+    trajectories.to_csv(folder / "trajectories.csv", index=False)
+    write_dynamics_junit(trajectories, pd.DataFrame(), folder / "junit.xml")
+    print(f"\nreport: {folder / 'index.html'}")
+    return EXIT_FAIL if disagreements else EXIT_PASS
+
+
+def _frameworks(args: argparse.Namespace) -> tuple[str, ...]:
+    """The oracle and the available frameworks (those of --adapters, if given)."""
+    from femcheck.usage import UsageError, split_list
+
+    chosen = split_list(getattr(args, "adapters", None), "--adapters")
+    if chosen is not None:
+        unknown = sorted(set(chosen) - set(FRAMEWORKS))
+        if unknown:
+            raise UsageError(f"--adapters: {', '.join(unknown)} assemble no matrices here; "
+                             f"valid: {', '.join(FRAMEWORKS)}")
+    available = available_frameworks()
+    return tuple(name for name in available
+                 if name == FRAMEWORKS[0] or chosen is None or name in chosen)
+
+
+def _peak_problem(scene):
+    """The scene's Problem with its loads at the step where they are largest."""
+    if scene.loads_in_time is None:
+        return scene.problem
+    return scene.loads_at(scene.loads_in_time.peak_step * scene.dt)
+
+
 def write_dynamics_junit(trajectories: pd.DataFrame, frequencies_: pd.DataFrame,
                          path: Path) -> Path:
     """junit.xml: a test case per trajectory (scene/level/framework) and per frequency
     (slender_cantilever/level/framework/mode), a failure where it disagrees."""
     from femcheck.junit_xml import table_cases, write_junit_file
 
+    if frequencies_.empty:  # a case file's run: trajectories only
+        frequencies_ = pd.DataFrame({"level": [], "mode": [], "framework": [], "agrees": []})
     named = frequencies_.assign(case="slender_cantilever", level=frequencies_["level"].map(
         "L{}".format), mode=frequencies_["mode"].map("mode {}".format))
     cases = (table_cases(trajectories.assign(level=trajectories["level"].map("L{}".format)),
@@ -127,4 +225,4 @@ def _check_case(case: str, level: int, params: dict) -> None:
         raise UsageError(f"--case {case} (level {level}): {error}") from None
 
 
-__all__ = ["add_arguments", "run", "write_dynamics_junit"]
+__all__ = ["add_arguments", "run", "run_case_file", "write_dynamics_junit"]

@@ -11,7 +11,7 @@ from femcheck.adapters.matrices import assemble_matrices
 from femcheck.reference.dynamics import Trajectory
 
 from .matrix_comparison import FRAMEWORKS
-from .scenes import SCENES
+from .scenes import SCENES, Scene
 
 
 def compare_trajectories(mine: Trajectory, theirs: Trajectory, probe: str) -> dict[str, float]:
@@ -30,17 +30,19 @@ def compare_trajectories(mine: Trajectory, theirs: Trajectory, probe: str) -> di
     }
 
 
-def trajectory_comparison(scenes: tuple[str, ...] = tuple(SCENES),
+def trajectory_comparison(scenes: tuple[str | Scene, ...] = tuple(SCENES),
                           frameworks: tuple[str, ...] = FRAMEWORKS) -> pd.DataFrame:
     """Each framework's trajectory against the oracle's matrices' under the same integrator.
+
+    ``scenes``: names of built-in ``SCENES``, or Scene objects (a case file's).
 
     The row of framework "reference" compares ``simulate_matrices`` on the oracle's matrices
     with the oracle's own ``reference.dynamics.simulate`` (against = "simulate"): it shows
     the loop is the oracle's integrator.
     """
     rows = []
-    for scene_name in scenes:
-        scene = SCENES[scene_name]()
+    for item in scenes:
+        scene = item if isinstance(item, Scene) else SCENES[item]()
         baseline = scene.simulate(assemble_matrices("reference", scene.problem, scene.damping))
         tolerance = scene.tolerance()
         for name in frameworks:
@@ -55,7 +57,8 @@ def trajectory_comparison(scenes: tuple[str, ...] = tuple(SCENES),
                         ("probe_difference", "energy_difference", "dissipation_difference"))
             rows.append({"case": scene.name, "level": scene.problem.level, "framework": name,
                          "against": against, "n_dofs": scene.problem.n_dofs,
-                         "n_steps": len(mine.times) - 1, "probe": scene.probe, **differences,
+                         "n_steps": len(mine.times) - 1, "method": scene.method,
+                         "mass": scene.mass, "probe": scene.probe, **differences,
                          "tolerance": tolerance, "agrees": worst <= tolerance,
                          "seconds": time.perf_counter() - start})
     return pd.DataFrame(rows)
