@@ -6,21 +6,32 @@ Dirichlet data (``FenicsxRun``).
 keep their digits; Neo-Hookean: μ/2 (I₁ − 3 − 2 ln J) + λ/2 (ln J)², I₁ = tr FᵀF + 1 in 2D
 plane strain); the residual is derivative(Π, u, v) minus λ f (the run's assembled load
 vector, point loads included), the Jacobian derivative(residual, u, du). Newton: dolfinx's
-"residual" criterion, ‖r‖ ≤ rtol‖r₀‖ or ‖r‖ ≤ atol, rtol = 1e-12 (option "newton_rtol"),
-atol = rtol·max(λ‖f‖, ‖f_int‖ at the step's start), each linear solve by LU (MUMPS).
+NewtonSolver (each linear solve by LU, MUMPS), stopped by the rule every adapter shares
+(``hyperelastic_newton.newton_stopped``: ‖r_free‖ ≤ rtol · max(‖λf‖, ‖f_int‖, ‖r_free‖ at
+the step's start), rtol = NEWTON_RTOL, option "newton_rtol"), its steps recorded by
+``LoadStepRecord`` as the other adapters' are: the reported residual is ‖r_free‖ / that
+scale, serial and under MPI (rank 0 gathers the fields into node order and reports).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from femcheck.contracts.solution import LoadStep, Solution, SolverInfo, failed, newton_order
+from femcheck.contracts.solution import Solution, failed
 from femcheck.contracts.solver_choice import NEWTON_RTOL
+from femcheck.contracts.validation import constrained_dofs
 
+from ..hyperelastic_newton import newton_stopped
+from ..hyperelastic_result import LoadStepRecord
 from ..lame import lame_parameters, thickness
 from .gather import in_input_order
 
 MAX_ITERATIONS = 50
+
+
+class NonFiniteResidual(ArithmeticError):
+    """A residual with a NaN or an infinity (an element turned inside out by an iterate);
+    raised from the NewtonSolver's residual callback, on every rank (the norm is global)."""
 
 
 def strain_energy_density(law: str, u, lam, mu, dim: int):
@@ -77,14 +88,16 @@ class FenicsxHyperelasticRun:
         self.step_values = dolfinx.fem.Function(self.run.V)
         bc = compat.dirichletbc(self.step_values, self.run.constrained, self.run.V)
         self.load_factor = 0.0
-        self.history: list[tuple[float, float]] = []
-        rtol = float(self.run.options.get("newton_rtol", NEWTON_RTOL))
-        self.rtol = rtol
+        self.rtol = float(self.run.options.get("newton_rtol", NEWTON_RTOL))
+        self.residuals: list[float] = []  # ‖r_free‖ of the step's iterates so far
+        self.energies: list[float] = []
+        self.scale = 0.0
         nonlinear = compat.nonlinear_problem(
             residual, self.u, [bc], ufl.derivative(residual, self.u, du), self.run.f,
             lambda: self.load_factor, self.record_iterate)
-        self.newton = compat.newton_solver(self.run.comm, nonlinear, rtol=rtol,
-                                           atol=rtol * self.run.f.norm(), max_it=MAX_ITERATIONS)
+        # dolfinx's own tests switched off (rtol = atol = 0): record_iterate stops it
+        self.newton = compat.newton_solver(self.run.comm, nonlinear, rtol=0.0, atol=0.0,
+                                           max_it=MAX_ITERATIONS)
 
     def total_energy(self) -> float:
         from . import compat
@@ -92,106 +105,97 @@ class FenicsxHyperelasticRun:
         strain = self.run.comm.allreduce(compat.assemble_scalar(self.energy_form))
         return strain - self.load_factor * self.run.f.dot(compat.petsc_vector(self.u))
 
-    def record_iterate(self, residual_vector) -> None:
-        """Called with each residual the NewtonSolver assembles: the history of a step.
-
-        It also keeps the stopping rule the oracle's: ‖r‖ ≤ rtol·max(‖λf‖, ‖∇U(u)‖ over all
-        dofs, ‖r₀‖) at the current iterate. With only ‖λf‖ in the first step (no previous
-        equilibrium) the bar lay below round-off wherever the internal forces dwarf the load
-        (a slender beam's clamp couple): Newton stalled at ~2e-11‖f‖ and failed at small loads.
-        And the oracle's round-off rule: a residual below 1e-8·scale that no longer halves has
-        reached its floor (UFL's Neo-Hookean residual floors at ~4e-12 of its scale in 3D,
-        above the rtol), so the iterate is accepted (reference.nonlinear.newton)."""
+    def internal_force(self):
+        """f_int(u) = ∂U/∂u over all dofs (reactions included), a PETSc Vec."""
         from petsc4py import PETSc
 
         from . import compat
 
-        residual = float(residual_vector.norm())
-        self.history.append((residual, float(self.total_energy())))
         internal = compat.assemble_vector(self.internal_form)
         internal.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        scale = max(self.load_factor * self.run.f.norm(), internal.norm(), self.history[0][0])
-        self.newton.atol = self.rtol * scale
-        if len(self.history) >= 3:
-            previous = self.history[-2][0]
-            if previous <= 1e-8 * scale and residual > 0.5 * previous:
-                self.newton.atol = 2.0 * residual
+        return internal
 
-    def solve_steps(self):
-        from petsc4py import PETSc
+    def record_iterate(self, residual_vector) -> None:
+        """Called with each residual the NewtonSolver assembles: the step's history, and the
+        shared stopping rule on it.
 
+        The step's prescribed values are in u before Newton starts (as in the oracle), so
+        the Dirichlet rows are zero and ‖r‖ is the oracle's ‖r_free‖ from the first iterate
+        on; the scale is the oracle's, max(‖λf‖, ‖f_int‖ over all dofs, ‖r_free‖ at the
+        step's start). Once ``newton_stopped`` holds (or the residual stalls at round-off)
+        dolfinx is told by its atol, which is infinite then and zero before."""
+        residual = float(residual_vector.norm())
+        if not np.isfinite(residual):
+            raise NonFiniteResidual(f"non-finite residual at load factor {self.load_factor:g}, "
+                                    f"Newton iteration {len(self.residuals)}")
+        self.residuals.append(residual)
+        self.energies.append(float(self.total_energy()))
+        self.scale = max(self.load_factor * self.run.f.norm(), self.internal_force().norm(),
+                         self.residuals[0])
+        stopped = newton_stopped(self.residuals, self.scale, self.rtol)
+        self.newton.atol = float("inf") if stopped else 0.0
+
+    def solve_steps(self) -> tuple[LoadStepRecord, str]:
+        """Newton at each load step; the record of every equilibrium (on rank 0: the other
+        ranks' stays empty) and the failure, if one."""
         from . import compat
 
-        steps, states, failure = [], [], ""
+        record = LoadStepRecord()
+        constrained = constrained_dofs(self.run.problem)[0] if self.run.comm.rank == 0 else None
         for load_factor in self.run.problem.load_steps or (1.0,):
             self.load_factor = float(load_factor)
             self.step_values.x.array[:] = load_factor * self.run.prescribed.x.array
-            self.history = []
-            # the oracle's force scale: the load, or the internal forces (reactions included)
-            # of the last equilibrium, which after the first step are far larger than r₀
-            internal = compat.assemble_vector(self.internal_form)
-            internal.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-            self.newton.atol = self.rtol * max(load_factor * self.run.f.norm(), internal.norm())
+            prescribed = self.run.constrained
+            self.u.x.array[prescribed] = self.step_values.x.array[prescribed]
+            self.u.x.scatter_forward()
+            self.residuals, self.energies = [], []
             try:
                 iterations, converged = self.newton.solve(self.u)
-            except RuntimeError as error:  # a NaN residual (inverted element) or a failed LU
-                iterations, converged, failure = 0, False, str(error)
-            if not converged or not np.all(np.isfinite(self.u.x.array)):
-                failure = (f"Newton did not converge at load factor {load_factor:g}"
-                           + (f": {failure}" if failure else f" in {MAX_ITERATIONS} iterations"))
-                break
+            except NonFiniteResidual as error:
+                return record, str(error)
+            except RuntimeError as error:  # a failed LU
+                return record, f"Newton failed at load factor {load_factor:g}: {error}"
+            if not converged:
+                return record, (f"Newton did not converge at load factor {load_factor:g} in "
+                                f"{MAX_ITERATIONS} iterations (residual {self.residuals[-1]:.3e})")
             self.u.x.scatter_forward()
-            residuals = [r for r, _ in self.history]
-            steps.append(LoadStep(
-                load_factor=self.load_factor, iterations=int(iterations),
-                strain_energy=float(self.run.comm.allreduce(
-                    compat.assemble_scalar(self.energy_form))),
-                external_work=float(self.load_factor * self.run.f.dot(compat.petsc_vector(self.u))),
-                residuals=residuals, energies=[e for _, e in self.history],
-                order=newton_order(residuals, max(residuals[0], self.run.f.norm()))))
-            states.append(self.gather_state())
-        return steps, states, failure
+            strain_energy = float(self.run.comm.allreduce(compat.assemble_scalar(self.energy_form)))
+            external_work = float(self.load_factor * self.run.f.dot(compat.petsc_vector(self.u)))
+            state = self.gather_state()
+            if state is not None:
+                displacement, residual = state
+                record.add(self.load_factor, displacement.ravel(), residual.ravel(), constrained,
+                           np.arange(displacement.size).reshape(displacement.shape),
+                           int(iterations), strain_energy, external_work, self.residuals,
+                           self.energies, self.scale)
+        return record, ""
 
-    def gather_state(self):
-        """(displacement, reactions) in input node order on rank 0 (None elsewhere)."""
-        from petsc4py import PETSc
-
-        from . import compat
-
-        internal = compat.assemble_vector(self.internal_form)
-        internal.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-        internal.axpy(-self.load_factor, self.run.f)
+    def gather_state(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(displacement, residual f_int − λf) in input node order on rank 0, None elsewhere."""
+        residual = self.internal_force()
+        residual.axpy(-self.load_factor, self.run.f)
         dim, n_owned = self.run.problem.dim, self.run.n_owned
-        reactions = np.zeros(n_owned * dim)
-        owned = self.run.constrained[self.run.constrained < n_owned * dim]
-        reactions[owned] = internal.array[owned]
         gathered = self.run.comm.gather(
             (self.run.node_of_dof[:n_owned], self.u.x.array[: n_owned * dim].reshape(-1, dim),
-             reactions.reshape(-1, dim)), root=0)
+             residual.array[: n_owned * dim].reshape(-1, dim)), root=0)
         if self.run.comm.rank != 0:
             return None
         return in_input_order(gathered, self.run.problem.mesh.n_nodes, dim)
 
-    def postprocess_steps(self, result) -> Solution:
+    def postprocess_steps(self, result: tuple[LoadStepRecord, str]) -> Solution:
+        """Rank 0's Solution of every step; the other ranks' only says that it did not fail
+        (the worker writes rank 0's)."""
         from . import compat
 
-        steps, states, failure = result
+        record, failure = result
         name, problem = self.run.adapter.name, self.run.problem
         if failure:
             return failed(name, problem.name, problem.level, failure)
-        solution = Solution(
-            adapter=name, case=problem.name, level=problem.level,
-            strain_energy=steps[-1].strain_energy, external_work=steps[-1].external_work,
-            solver=SolverInfo(name="newton+lu", iterations=sum(s.iterations for s in steps),
-                              residual=steps[-1].residuals[-1] / max(steps[-1].residuals[0],
-                                                                     1e-300),
-                              converged=True, rtol=self.rtol),
-            n_dofs=problem.n_dofs, n_ranks=self.run.comm.size, versions=compat.versions(),
-            extra={"mesh": self.run.source.kind, "law": problem.material.law}, steps=steps)
-        if self.run.comm.rank == 0:
-            solution.step_displacements = np.stack([u for u, _ in states])
-            solution.step_reactions = np.stack([r for _, r in states])
-            solution.displacement = solution.step_displacements[-1]
-            solution.reactions = solution.step_reactions[-1]
+        if self.run.comm.rank != 0:
+            return Solution(adapter=name, case=problem.name, level=problem.level,
+                            n_ranks=self.run.comm.size)
+        solution = record.solution(name, problem, "newton+lu", self.rtol, {}, compat.versions(),
+                                   problem.material.law)
+        solution.n_ranks = self.run.comm.size
+        solution.extra["mesh"] = self.run.source.kind
         return solution
-
