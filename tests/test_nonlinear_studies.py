@@ -304,3 +304,29 @@ def test_a_skipping_adapter_is_a_warning_not_a_failure():
     table = pd.DataFrame([{"dim": 2, "law": "stvk", "angle": 10.0, "adapter": "x",
                            "status": "skipped", "reason": "needs an extra"}])
     assert rotation_findings(table) == [("warn", "2D stvk through x: skipped: needs an extra")]
+
+
+def test_a_failed_compression_run_is_named_by_its_own_reason():
+    """Negative test: a squeeze that solves at the first stretch and fails at the second is
+    a failure carrying the failed run's reason (not the first run's empty one)."""
+    import pandas as pd
+
+    table = pd.DataFrame([{"law": "stvk", "adapter": "x", "stretch": s, "status": status,
+                           "reason": reason}
+                          for s, status, reason in ((0.9, "ok", ""),
+                                                    (0.5, "failed", "element 3 inverted"))])
+    assert compression_findings(table) == [
+        ("fail", "stvk through x: the solve failed: element 3 inverted")]
+
+
+def test_every_failed_small_load_is_named_with_its_load():
+    import pandas as pd
+
+    table = pd.DataFrame([{"case": "bending2d", "law": "stvk", "adapter": "x",
+                           "load_fraction": f, "status": status, "reason": reason}
+                          for f, status, reason in ((0.004, "failed", "no convergence"),
+                                                    (0.008, "ok", ""),
+                                                    (0.016, "failed", "LU failed"))])
+    assert small_load_findings(table) == [
+        ("fail", "bending2d (stvk) through x: the solve failed at load 0.004: no convergence; "
+                 "0.016: LU failed")]

@@ -287,6 +287,23 @@ def skipped_finding(findings: list, where: str, part: pd.DataFrame) -> bool:
     return True
 
 
+def failed_finding(findings: list, where: str, part: pd.DataFrame,
+                   label: Callable[[tuple], str] | None = None, at: str = "") -> bool:
+    """Adds a failure for the runs of ``part`` that did not solve, each named by
+    ``label(row)`` (``at`` before the first) with its reason, or by the first reason
+    alone without ``label``; True if any did not solve."""
+    failed = part[part["status"] != "ok"]
+    if failed.empty:
+        return False
+    if label is None:
+        detail = f": {failed['reason'].iloc[0]}"
+    else:
+        detail = f" at {at}" + "; ".join(f"{label(row)}: {row.reason}"
+                                         for row in failed.itertuples())
+    findings.append(("fail", f"{where}: the solve failed{detail}"))
+    return True
+
+
 def rotation_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     """Per dim × law × adapter: the linear energy against 2(λ+μ)(1 − cos θ)²V, the
     hyperelastic ones against the round-off bound; a failed solve is a failure. Every node
@@ -296,12 +313,8 @@ def rotation_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     findings = []
     for (dim, law, adapter), part in table.groupby(["dim", "law", "adapter"], sort=False):
         where = f"{dim}D {law} through {adapter}"
-        if skipped_finding(findings, where, part):
-            continue
-        failed = part[part["status"] != "ok"]
-        if not failed.empty:
-            findings.append(("fail", f"{where}: the solve failed at "
-                             + "; ".join(f"{r.angle:g}°: {r.reason}" for r in failed.itertuples())))
+        if (skipped_finding(findings, where, part)
+                or failed_finding(findings, where, part, lambda row: f"{row.angle:g}°")):
             continue
         energies = ", ".join(f"{r.angle:g}° {r.strain_energy:.3g}" for r in part.itertuples())
         placed = part["max_displacement_error"].max()
@@ -357,10 +370,7 @@ def compression_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     findings = []
     for (law, adapter), part in table.groupby(["law", "adapter"], sort=False):
         where = f"{law} through {adapter}"
-        if skipped_finding(findings, where, part):
-            continue
-        if (part["status"] != "ok").any():
-            findings.append(("fail", f"{where}: the solve failed: {part['reason'].iloc[0]}"))
+        if skipped_finding(findings, where, part) or failed_finding(findings, where, part):
             continue
         scale = float(part["expected_force"].abs().max())
         off = float((part["force"] - part["expected_force"]).abs().max()) / scale
@@ -419,13 +429,9 @@ def small_load_findings(table: pd.DataFrame) -> list[tuple[str, str]]:
     findings = []
     for (case, adapter), part in table.groupby(["case", "adapter"], sort=False):
         where = f"{case} ({part['law'].iloc[0]}) through {adapter}"
-        if skipped_finding(findings, where, part):
-            continue
-        failed = part[part["status"] != "ok"]
-        if not failed.empty:
-            findings.append(("fail", f"{where}: the solve failed at load "
-                             + "; ".join(f"{r.load_fraction:g}: {r.reason}"
-                                         for r in failed.itertuples())))
+        if (skipped_finding(findings, where, part)
+                or failed_finding(findings, where, part,
+                                  lambda row: f"{row.load_fraction:g}", at="load ")):
             continue
         slope = fitted_exponent(part["load_fraction"], part["difference"])
         findings.append(("ok" if abs(slope - target) <= band else "fail",
