@@ -1,7 +1,8 @@
 """One report page, two renderings: a list of sections as Markdown and as self-contained HTML.
 
 A command builds its page from ``Section``s, each a heading and blocks: a paragraph (str),
-an ``Emphasis``, a ``Verdict``, a ``Command`` line, ``Findings``, ``Bullets``, a table
+an ``Emphasis``, a ``Verdict``, a ``Command`` line, a paragraph ending in a link
+(``Linked``), ``Findings``, ``Bullets``, a table
 (DataFrame) or plots (a list of PNG paths, embedded in the HTML as base64).
 A ``StatusTable`` colours each cell by its status (a summary matrix), ``Collapsed`` folds
 blocks away until opened, and every table highlights its failed rows.
@@ -61,6 +62,15 @@ class Command:
 
 
 @dataclass(frozen=True)
+class Linked:
+    """A paragraph ending in a link: ``text``, then ``label`` leading to ``href``."""
+
+    text: str
+    label: str
+    href: str
+
+
+@dataclass(frozen=True)
 class Findings:
     """(status, text) pairs as a list, status one of ok / warn / fail."""
 
@@ -94,7 +104,8 @@ class Collapsed:
     blocks: list = field(default_factory=list)
 
 
-Block = Union[str, Emphasis, Verdict, Command, Findings, Bullets, StatusTable, Collapsed,
+Block = Union[str, Emphasis, Verdict, Command, Linked, Findings, Bullets, StatusTable,
+             Collapsed,
               pd.DataFrame, list]
 
 
@@ -153,6 +164,8 @@ def _markdown_block(block: Block) -> list[str]:
         return [f"_{block.text}_", ""]
     if isinstance(block, Command):
         return [f"Command: `{block.text}`", ""]
+    if isinstance(block, Linked):
+        return [f"{block.text} [{block.label}]({block.href})", ""]
     return [str(block), ""]
 
 
@@ -258,6 +271,9 @@ def _html_block(block: Block, digits: int) -> list[str]:
         return [f"<p><i>{html.escape(block.text)}</i></p>"]
     if isinstance(block, Command):
         return [f"<p>Command: <code>{html.escape(block.text)}</code></p>"]
+    if isinstance(block, Linked):
+        return [f"<p>{html.escape(block.text)} <a href='{html.escape(block.href)}'>"
+                f"{html.escape(block.label)}</a></p>"]
     return [f"<p>{html.escape(str(block))}</p>"]
 
 

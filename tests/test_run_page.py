@@ -5,12 +5,17 @@ as text and LaTeX."""
 
 from __future__ import annotations
 
+import json
 import re
 
 import pytest
 
 from femcheck.harness import run_suite
+from femcheck.rendering import render_html
+from femcheck.run_report.run_page import stvk_compression_note
 from femcheck.runner import Selection
+from femcheck.stress.studies import StudyResult
+from femcheck.stress.study_page import report_sections
 
 SHIFTED = "tests.fault_adapters:ShiftedAdapter"
 RAISING = "tests.fault_adapters:RaisingSolveAdapter"
@@ -111,3 +116,44 @@ def test_a_convergence_table_per_case_as_text_and_latex(report):
     latex = (folder / "convergence_manufactured2d.tex").read_text()
     assert "\\begin{tabular}" in latex and latex.count("\\\\") == 3  # header and two levels
     assert not (folder / "convergence_square.txt").exists()  # no exact solution: no table
+
+
+STVK_WEAKNESS = "StVK loses convexity under strong compression"
+
+
+def compression_run(folder, law: str):
+    """compression2d with ``law`` through the oracle, its report in folder/run."""
+    selection = Selection(["compression2d"], ["reference"], levels=[0],
+                          params={"law": law, "p": 1.0})
+    result, index = run_suite(selection, report_dir=folder / "run", cache_dir=folder / "cache",
+                              baseline_dir=folder / "baselines", quiet=True)
+    return result, index.parent
+
+
+def test_a_stvk_compression_case_names_the_weakness_and_links_the_study(tmp_path):
+    study = tmp_path / "stress-20261217-120000"  # femcheck stress's default folder name
+    study.mkdir()
+    (study / "results.json").write_text(json.dumps({"compression": {"findings": []}}))
+    other = tmp_path / "stress-20261217-130000"  # newer, but without the compression study
+    other.mkdir()
+    (other / "results.json").write_text(json.dumps({"locking": {"findings": []}}))
+    result, folder = compression_run(tmp_path, "stvk")
+    link = "../stress-20261217-120000/index.html#compression"
+    html, markdown = (folder / "index.html").read_text(), (folder / "index.md").read_text()
+    assert STVK_WEAKNESS in html and f"<a href='{link}'>" in html
+    assert f"]({link})" in markdown and "s = 1/√3" in markdown
+    # the link's target: the stress page's compression study carries that anchor
+    page = render_html("stress", report_sections([StudyResult("compression", "t", {})], "c"))
+    assert "id='compression'" in page
+    # without a stress report beside it, the sentence names the command instead
+    [sentence] = stvk_compression_note(result, None)
+    assert sentence.startswith(STVK_WEAKNESS)
+    assert sentence.endswith("`femcheck stress --studies compression`.")
+
+
+def test_a_neo_hookean_compression_case_does_not_name_the_stvk_weakness(tmp_path):
+    """Negative test: the sentence is about StVK only."""
+    _, folder = compression_run(tmp_path, "neo_hookean")
+    assert "Summary: case levels × adapters" in (folder / "index.md").read_text()
+    assert STVK_WEAKNESS not in (folder / "index.md").read_text()
+    assert STVK_WEAKNESS not in (folder / "index.html").read_text()

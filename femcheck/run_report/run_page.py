@@ -4,7 +4,8 @@
 Sections in order: the verdict and how the run went (version, commit, command, cache hits,
 wall time per phase); the matrix of case levels × adapters (each cell pass, FAIL, error or
 skip with the worst difference to the oracle, its diagnosis on hover, a failure linked to
-its evidence); the failed checks grouped by case and adapter with their diagnosis; the
+its evidence; with a StVK compression case, the law's weakness there, linked to the
+stress study); the failed checks grouped by case and adapter with their diagnosis; the
 published reference values, each check with its source (apart from the baselines: "as
 the literature says", not "as before"); what was not run; a convergence table per case
 (deal.II's ConvergenceTable); then, folded away, the results per case, the convergence
@@ -13,6 +14,7 @@ studies and every check; the plots; the environment.
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -21,7 +23,7 @@ import pandas as pd
 from femcheck import rendering
 from femcheck.oracle import ORACLE
 from femcheck.published_checks import published_quantity
-from femcheck.rendering import Bullets, Collapsed, Section, StatusTable, Verdict
+from femcheck.rendering import Bullets, Collapsed, Linked, Section, StatusTable, Verdict
 from femcheck.runner import RunResult
 
 from .convergence_tables import convergence_tables
@@ -231,10 +233,40 @@ def published_values(checks: pd.DataFrame) -> pd.DataFrame:
     return table[list(PUBLISHED_COLUMNS)].reset_index(drop=True)
 
 
+#: the built-in hyperelastic compression cases, whose StVK solves meet the law's weakness
+STVK_COMPRESSION_CASES = ("compression2d",)
+
+
+def stvk_compression_note(result: RunResult, folder: Path | None) -> list:
+    """The sentence on StVK under strong compression when the run solves a compression case
+    with StVK, linked to the newest stress report beside this one (``femcheck stress``
+    writes reports/stress-<time>) that holds the compression study, else naming its command."""
+    if not any(run.problem is not None and run.problem.name in STVK_COMPRESSION_CASES
+               and run.problem.material.law == "stvk" for run in result.runs):
+        return []
+    sentence = ("StVK loses convexity under strong compression: in uniaxial strain its force "
+                "peaks at stretch s = 1/√3 and falls beyond, so past that limit load it has no "
+                "equilibrium with every element right side out, and a StVK compression solve "
+                "that fails or inverts an element may be the law's weakness, not the code's "
+                "(Neo-Hookean's energy grows without bound as J → 0).")
+    reports = sorted(folder.parent.glob("stress-*/results.json"), key=lambda p: p.stat().st_mtime,
+                     reverse=True) if folder is not None else []
+    for path in reports:
+        try:
+            if "compression" in json.loads(path.read_text()):
+                return [Linked(sentence + " The study:", f"strong compression ({path.parent.name})",
+                               f"../{path.parent.name}/index.html#compression")]
+        except (OSError, ValueError):  # a report being written or damaged: not the link
+            continue
+    return [sentence + " The study: `femcheck stress --studies compression`."]
+
+
 def page_sections(result: RunResult, rows: pd.DataFrame, convergence: pd.DataFrame,
                   plots: dict[str, list[Path]],
-                  tables: dict[str, pd.DataFrame] | None = None) -> list[Section]:
-    """The page's sections (see the module docstring); a section with nothing to say is left out."""
+                  tables: dict[str, pd.DataFrame] | None = None,
+                  folder: Path | None = None) -> list[Section]:
+    """The page's sections (see the module docstring); a section with nothing to say is left
+    out. ``folder``: where the page is written (the stress reports beside it are linked)."""
     checks = checks_frame(result)
     failed = result.failures
     sections = [Section("", [Verdict(verdict_line(result), bool(failed)),
@@ -242,7 +274,7 @@ def page_sections(result: RunResult, rows: pd.DataFrame, convergence: pd.DataFra
     matrix = summary_matrix(rows, checks)
     if matrix is not None:
         sections.append(Section("Summary: case levels × adapters", [
-            matrix, rendering_note()]))
+            matrix, rendering_note(), *stvk_compression_note(result, folder)]))
     groups = failed_groups(rows, checks)
     if groups:
         sections.append(Section("Failed checks, by case and adapter"))
@@ -289,7 +321,7 @@ def write_page(result: RunResult, rows: pd.DataFrame, convergence: pd.DataFrame,
     ``folder``; returns index.md's path."""
     tables = convergence_tables(rows, folder)
     return rendering.write_page(folder, TITLE,
-                                page_sections(result, rows, convergence, plots, tables))
+                                page_sections(result, rows, convergence, plots, tables, folder))
 
 
 __all__ = ["anchor", "failed_groups", "page_sections", "published_values", "summary_matrix",

@@ -41,7 +41,7 @@ def report_sections(results: list[StudyResult], command: str) -> list[Section]:
     sections = [Section("", [verdict(results), Command(command)])]
     for result in results:
         sections.append(Section(result.title, [Emphasis(f"{result.name}, {result.seconds:.1f} s"),
-                                               Findings(result.findings)]))
+                                               Findings(result.findings)], anchor=result.name))
         sections += [Section(name, [display(table)], level=3)
                      for name, table in result.tables.items()]
         sections.append(Section("", [result.plots]))
