@@ -20,8 +20,8 @@ from femcheck.compare import max_norm_relative_difference
 # Identical discretisations solved directly differ by round-off only (measured ≤ 5e-12
 # between the two mesh paths, serial and 2 ranks; MUMPS orders the two meshes differently).
 ROUND_OFF = 1e-10
-# The band for CG + AMG to rtol 1e-8 on 3D elasticity: measured 21-26 (the oracle), 20-25 (scikit-fem) and 33-35
-# (GAMG) from 1e4 to 1e6 dofs; 40 is the project's requirement, not a fit.
+# The band for CG + AMG to rtol 1e-8 on 3D elasticity: measured 21-26 (the oracle), 20-25
+# (scikit-fem) and 33-35 (GAMG) from 1e4 to 1e6 dofs; 40 is the project's requirement, not a fit.
 MAX_ITERATIONS = 40
 RTOL = 1e-8
 
