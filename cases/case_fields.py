@@ -21,6 +21,7 @@ Faults raise ``FieldError(key, message)``; ``cases.mesh_file`` adds the file's n
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Any, Mapping
 
 import numpy as np
@@ -46,9 +47,15 @@ def expression(text: str, constants: Mapping[str, float], key: str,
     """``text`` parsed (``t`` a name iff ``time``), or FieldError naming ``key`` and the
     offending token."""
     try:
-        return parse_expression(text, constants, time=time)
+        return _parsed(text, tuple(sorted(constants.items())), time)
     except ExpressionError as error:
         raise FieldError(key, str(error), error.token) from None
+
+
+@lru_cache(maxsize=1024)
+def _parsed(text: str, constants: tuple[tuple[str, float], ...], time: bool) -> Expression:
+    """parse_expression, kept: a load of t is evaluated again at every time step."""
+    return parse_expression(text, dict(constants), time=time)
 
 
 def scalar_field(value: float | str, points: np.ndarray, constants: Mapping[str, float],
