@@ -128,8 +128,8 @@ def _csr_structure(rows: np.ndarray, cols: np.ndarray, source: np.ndarray, n_nod
                    dim: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """CSR (indptr, indices, source) of the dim×dim blocks at node pairs (rows, cols).
 
-    source[k, p, q] (float64: integers are exact below 2⁵³) is carried into the CSR order
-    as data by scipy's BSR → CSR conversion, which also sorts the columns.
+    source[k, p, q] (integers) is carried into the CSR order as data by scipy's BSR → CSR
+    conversion, which also sorts the columns.
     """
     order = np.argsort(rows * n_nodes + cols, kind="stable")
     counts = np.bincount(rows, minlength=n_nodes)
@@ -139,7 +139,7 @@ def _csr_structure(rows: np.ndarray, cols: np.ndarray, source: np.ndarray, n_nod
     csr = blocks.tocsr()
     index_type = np.int32 if csr.nnz < np.iinfo(np.int32).max else np.int64
     return (csr.indptr.astype(index_type, copy=False), csr.indices.astype(index_type, copy=False),
-            csr.data.astype(np.intp))
+            csr.data.astype(np.intp, copy=False))
 
 
 def build_pattern(cells: np.ndarray, n_nodes: int, dim: int) -> NodePairPattern:
@@ -150,11 +150,11 @@ def build_pattern(cells: np.ndarray, n_nodes: int, dim: int) -> NodePairPattern:
     # Entry (p, q) of upper block u sits at flat index (p*dim + q)*n_blocks + u; the
     # mirrored block (hi, lo) of edge u reads its transpose, (q, p), and the lower half of
     # a diagonal block its upper half, so every matrix is symmetric to the last bit.
-    component = np.arange(dim * dim, dtype=np.float64).reshape(dim, dim) * n_blocks
+    component = np.arange(dim * dim, dtype=np.intp).reshape(dim, dim) * n_blocks
     n_diagonal = len(used_nodes)
-    diagonal = (np.arange(n_diagonal, dtype=np.float64)[:, None, None]
+    diagonal = (np.arange(n_diagonal, dtype=np.intp)[:, None, None]
                 + np.minimum(component, component.T))
-    edge = np.arange(n_diagonal, n_blocks, dtype=np.float64)[:, None, None]
+    edge = np.arange(n_diagonal, n_blocks, dtype=np.intp)[:, None, None]
     rows = np.concatenate([used_nodes, lo, hi])
     cols = np.concatenate([used_nodes, hi, lo])
     source = np.concatenate([diagonal, edge + component, edge + component.T])
