@@ -187,6 +187,21 @@ def test_a_framework_with_a_wrong_load_assembly_fails_the_crosscheck(tmp_path):
         scene.tolerance()
 
 
+def test_a_pressure_of_t_is_the_traction_minus_p_n_at_each_time(tmp_path):
+    """pressure = "q*t" on the right side (outward normal +x): the traction at t is
+    (−q t, 0) at its nodes, exactly (the expression times a unit normal)."""
+    path = write_case(tmp_path, ["0", "0"], DYNAMICS)
+    description = json.loads(path.read_text())
+    description["tractions"] = [{"boundary": "right", "pressure": "q*t"}]
+    path.write_text(json.dumps(description))
+    case = load_dynamic_case(path)
+    right = np.unique(case.problem.mesh.boundaries["right"])
+    for t in (0.0, 0.7, 3.0):
+        traction = case.problem_at(t).tractions[0].values[right]
+        np.testing.assert_allclose(traction, np.tile([-0.3 * t, 0.0], (len(right), 1)),
+                                   rtol=1e-15, atol=1e-15)
+
+
 def test_prescribed_motion_of_t_is_imposed_at_every_step(tmp_path):
     """A Dirichlet value of t (implicit Euler, by elimination) holds exactly at each step;
     explicit Euler (Baumgarte's constraint, fixed ū only) refuses it, naming the remedy."""
@@ -275,8 +290,11 @@ def test_femcheck_dynamics_runs_a_case_file(tmp_path):
     assert status == 0
     table = (report / "trajectories.csv").read_text().splitlines()
     assert len(table) == 1 + 2  # level 0: the oracle's self-check, scikit-fem
-    assert "failures=\"0\"" in (report / "junit.xml").read_text()
+    junit = (report / "junit.xml").read_text()
+    assert "failures=\"0\"" in junit and "beam/L0/skfem/mode 3" in junit
     assert "loads vary in time" in (report / "index.md").read_text()
+    frequencies = (report / "frequencies.csv").read_text().splitlines()
+    assert len(frequencies) == 1 + 2 * 3  # the oracle and scikit-fem, 3 modes
 
 
 @pytest.mark.parametrize("arguments, phrase", [

@@ -19,7 +19,7 @@ With ``--case-file FILE`` (a case file with a ``[dynamics]`` table, docs/case-fi
 the run is that file's instead: at each of its levels (or ``--levels``), each framework's
 matrices against the oracle's, and its trajectory (the file's integrator, mass, damping,
 initial state and loads of x and t, each framework assembling the same nodal fields at
-every step) against the oracle's.
+every step) against the oracle's, and its lowest ``--modes`` natural frequencies.
 
 Exit status 1 when a trajectory or a frequency disagrees beyond its tolerance.
 """
@@ -110,14 +110,15 @@ def run(args: argparse.Namespace) -> int:
     trajectories.to_csv(folder / "trajectories.csv", index=False)
     frequencies_.to_csv(folder / "frequencies.csv", index=False)
     limits.to_csv(folder / "frequency_limits.csv", index=False)
-    write_dynamics_junit(trajectories, frequencies_, folder / "junit.xml")
+    write_dynamics_junit(trajectories, frequencies_, folder / "junit.xml", case=args.case)
     print(f"\nreport: {folder / 'index.html'}")
     return EXIT_FAIL if disagreements else EXIT_PASS
 
 
 def run_case_file(args: argparse.Namespace) -> int:
-    """``femcheck dynamics --case-file FILE``: the file's matrices and trajectories at each of
-    its levels, every framework against the oracle; exit status 1 on a disagreement."""
+    """``femcheck dynamics --case-file FILE``: the file's matrices, trajectories and lowest
+    ``--modes`` natural frequencies at each of its levels, every framework against the
+    oracle; exit status 1 on a disagreement."""
     from femcheck.cases.mesh_file import case_file_levels
     from femcheck.cases.registry import CaseError
     from femcheck.rendering import Section, Verdict, render_markdown, write_page
@@ -142,9 +143,13 @@ def run_case_file(args: argparse.Namespace) -> int:
                                             frameworks[1:]).assign(case=scene.name)
                           for scene in scenes])
     trajectories = trajectory_comparison(tuple(scenes), frameworks)
-    disagreements = int((~trajectories["agrees"]).sum())
+    if args.modes < 1:
+        raise UsageError(f"--modes must be at least 1, got {args.modes}")
+    frequencies_ = frequency_table(levels, frameworks, args.modes, case="mesh_file",
+                                   params={"path": str(path.resolve()), "time": 0.0})
+    disagreements = int((~trajectories["agrees"]).sum() + (~frequencies_["agrees"]).sum())
     verdict = ("PASS: every framework agrees with the oracle" if not disagreements
-               else f"FAIL: {disagreements} trajectories beyond their tolerance")
+               else f"FAIL: {disagreements} comparisons beyond their tolerance")
     first = scenes[0]
     loads = ("its loads vary in time (fields of x and t): every framework assembles the same "
              f"nodal fields at each step, through {first.loads_in_time.rank} load "
@@ -163,13 +168,16 @@ def run_case_file(args: argparse.Namespace) -> int:
                                       values="difference", sort=False).reset_index()]),
         Section(f"Trajectories of probe {first.probe} (max over time)",
                 [trajectories.drop(columns=["probe_max", "energy_max"])]),
+        Section(f"Natural frequencies of {path.name} (consistent mass, each framework's own "
+                "eigen solution)", [frequencies_]),
     ]
     print(render_markdown(title, sections))
     folder = args.report_dir or Path("reports") / time.strftime("dynamics-%Y%m%d-%H%M%S")
     write_page(folder, title, sections)
     matrices.to_csv(folder / "matrices.csv", index=False)
     trajectories.to_csv(folder / "trajectories.csv", index=False)
-    write_dynamics_junit(trajectories, pd.DataFrame(), folder / "junit.xml")
+    frequencies_.to_csv(folder / "frequencies.csv", index=False)
+    write_dynamics_junit(trajectories, frequencies_, folder / "junit.xml", case=first.name)
     print(f"\nreport: {folder / 'index.html'}")
     return EXIT_FAIL if disagreements else EXIT_PASS
 
@@ -197,14 +205,13 @@ def _peak_problem(scene):
 
 
 def write_dynamics_junit(trajectories: pd.DataFrame, frequencies_: pd.DataFrame,
-                         path: Path) -> Path:
+                         path: Path, case: str = "slender_cantilever") -> Path:
     """junit.xml: a test case per trajectory (scene/level/framework) and per frequency
-    (slender_cantilever/level/framework/mode), a failure where it disagrees."""
+    (case/level/framework/mode, ``case`` that of the frequency table), a failure where it
+    disagrees."""
     from femcheck.junit_xml import table_cases, write_junit_file
 
-    if frequencies_.empty:  # a case file's run: trajectories only
-        frequencies_ = pd.DataFrame({"level": [], "mode": [], "framework": [], "agrees": []})
-    named = frequencies_.assign(case="slender_cantilever", level=frequencies_["level"].map(
+    named = frequencies_.assign(case=case, level=frequencies_["level"].map(
         "L{}".format), mode=frequencies_["mode"].map("mode {}".format))
     cases = (table_cases(trajectories.assign(level=trajectories["level"].map("L{}".format)),
                          "dynamics/trajectories", ["case", "level", "framework"], "agrees",
