@@ -153,11 +153,18 @@ def test_an_expression_of_t_follows_the_schedule_path_to_round_off(tmp_path):
         assert off["probe_difference"] > 1e-3, (wrong, off)
 
 
-def test_every_framework_gets_the_same_nodal_load_per_step(tmp_path):
+@pytest.mark.parametrize("method, mass, steps", [
+    ("implicit_euler", "consistent", 100),
+    # explicit Euler amplifies round-off by |1 + ihω_max| per step (undamped): 40 steps
+    ("explicit_euler", "lumped", 40),
+])
+def test_every_framework_gets_the_same_nodal_load_per_step(tmp_path, method, mass, steps):
     """The crosscheck's framework path (each framework's own load assembly of the fields
     in the SVD basis, ``load_basis``) on a travelling load (rank 2 in time): the oracle's
     matrices through it equal the oracle's own simulate, and scikit-fem agrees."""
-    path = write_case(tmp_path, ["0", "-q*sin(x - 4*t)"], {**DYNAMICS, "steps": 100})
+    path = write_case(tmp_path, ["0", "-q*sin(x - 4*t)"],
+                      {**DYNAMICS, "steps": steps, "method": method, "mass": mass,
+                       "dt": 0.002 if method == "explicit_euler" else DYNAMICS["dt"]})
     scene = case_file_scene(path)
     assert scene.loads_in_time.rank == 2  # sin(x − 4t) = sin x cos 4t − cos x sin 4t
     table = trajectory_comparison((scene,), ("reference", "skfem"))
@@ -221,6 +228,9 @@ def test_prescribed_motion_of_t_is_imposed_at_every_step(tmp_path):
     with pytest.raises(ValueError, match="implicit_euler"):
         simulate(case.problem, t_end=case.t_end, dt=case.dt, loads_at=case.problem_at,
                  method="explicit_euler")
+    # the frameworks get the same prescribed values per step: scikit-fem agrees
+    table = trajectory_comparison((case_file_scene(path),), ("reference", "skfem"))
+    assert table["agrees"].all(), table
 
 
 def test_a_dynamics_case_solved_statically_names_the_key_using_t(tmp_path):
@@ -305,6 +315,13 @@ def test_femcheck_dynamics_case_file_usage_errors(tmp_path, capsys, arguments, p
     status = main(["dynamics", "--case-file", str(EXAMPLE), *arguments,
                    "--report-dir", str(tmp_path / "r")])
     assert status == 2 and phrase in capsys.readouterr().err
+
+
+def test_femcheck_run_of_a_load_of_t_is_a_usage_error_naming_the_key(tmp_path, capsys):
+    status = main(["run", "--case-file", str(EXAMPLE), "--adapters", "reference",
+                   "--report-dir", str(tmp_path / "r"), "--no-cache", "--quiet"])
+    assert status == 2
+    assert "tractions[0].value[1]: uses t (time)" in capsys.readouterr().err
 
 
 def test_femcheck_dynamics_refuses_a_case_file_without_dynamics(tmp_path, capsys):
