@@ -68,6 +68,40 @@ def facet_keys(facets: np.ndarray, n_nodes: int) -> np.ndarray:
     return facets.view(np.dtype((np.void, facets.itemsize * width))).ravel()
 
 
+def cell_facet_keys(cells: np.ndarray, n_nodes: int) -> np.ndarray:
+    """``facet_keys(cell_facets(cells), n_nodes)`` without building the facets: row
+    c·(d+1) + k is the key of the facet omitting vertex k of cell c.
+
+    Each facet's nodes are ordered by minimum and maximum of its columns instead of a row
+    sort of an (n_cells·(d+1), d) array: ~4x faster at two million tetrahedra, the same keys.
+    """
+    n_vertices = cells.shape[1]
+    width = n_vertices - 1
+    if width == 0 or float(n_nodes) ** width >= 2.0**62:  # not packable: raw bytes, as facet_keys
+        return facet_keys(cell_facets(cells), n_nodes)
+    columns = [np.ascontiguousarray(cells[:, k], dtype=np.int64) for k in range(n_vertices)]
+    keys = np.empty((len(cells), n_vertices), dtype=np.int64)
+    for k in range(n_vertices):
+        others = columns[:k] + columns[k + 1:]
+        if width == 1:
+            keys[:, k] = others[0]
+            continue
+        low, high = np.minimum(others[0], others[1]), np.maximum(others[0], others[1])
+        if width == 2:
+            keys[:, k] = low * n_nodes + high
+            continue
+        third = others[2]
+        middle = np.clip(third, low, high)  # the median of the three
+        keys[:, k] = (np.minimum(low, third) * n_nodes + middle) * n_nodes + np.maximum(high, third)
+    return keys.ravel()
+
+
+def cell_facet(cells: np.ndarray, row: int) -> np.ndarray:
+    """The sorted nodes of row ``row`` of ``cell_facets(cells)`` (for messages)."""
+    cell, omitted = divmod(int(row), cells.shape[1])
+    return np.sort(np.delete(cells[cell], omitted))
+
+
 def boundary_facets(cells: np.ndarray, n_nodes: int | None = None) -> np.ndarray:
     """Facets belonging to exactly one cell (sorted node indices), in cell order."""
     if n_nodes is None:
@@ -106,5 +140,5 @@ def max_edge_length(points: np.ndarray, cells: np.ndarray) -> float:
     return float(longest_edges(points, cells).max())
 
 
-__all__ = ["boundary_facets", "cell_facets", "facet_keys", "facet_sides", "longest_edges",
-           "max_edge_length", "signed_measures"]
+__all__ = ["boundary_facets", "cell_facet", "cell_facet_keys", "cell_facets", "facet_keys",
+           "facet_sides", "longest_edges", "max_edge_length", "signed_measures"]

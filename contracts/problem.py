@@ -24,6 +24,7 @@ from __future__ import annotations
 import importlib
 from contextvars import ContextVar
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Callable, Literal, Sequence
 
 import numpy as np
@@ -257,9 +258,10 @@ class Problem:
         """True for a hyperelastic (large-deformation) Problem, solved by Newton's method."""
         return self.material.law != "linear"
 
-    @property
+    @cached_property
     def h(self) -> float:
-        """Largest element edge length."""
+        """Largest element edge length (computed once: ~1 s at two million tetrahedra, and
+        every row of a case level reads it; a Problem's arrays never change once built)."""
         return max_edge_length(self.mesh.points, self.mesh.cells)
 
     def needs(self) -> set[str]:

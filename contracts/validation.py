@@ -26,7 +26,8 @@ from scipy.spatial import cKDTree
 
 from femcheck.contracts.geometry import (
     boundary_facets,
-    cell_facets,
+    cell_facet,
+    cell_facet_keys,
     facet_keys,
     facet_sides,
     longest_edges,
@@ -302,18 +303,18 @@ def _check_tangled(points: np.ndarray, cells: np.ndarray) -> np.ndarray | None:
     if dim == 1:  # intervals: a fold shows up as an inverted (negative-length) element
         return None
     n_vertices = dim + 1
-    facets = cell_facets(cells)  # row c·(d+1) + k omits vertex k of cell c
-    keys = facet_keys(facets, len(points))
+    keys = cell_facet_keys(cells, len(points))  # row c·(d+1) + k omits vertex k of cell c
     order = np.argsort(keys, kind="stable")
-    same = keys[order[1:]] == keys[order[:-1]]  # rows order[i], order[i+1]: one facet
+    keys = keys[order]  # sorted: one gather, not one per comparison
+    same = keys[1:] == keys[:-1]  # rows order[i], order[i+1]: one facet
     crowded = np.flatnonzero(same[:-1] & same[1:])  # order[i..i+2]: one facet, 3+ cells
     if len(crowded):
         i = crowded[0]
         elements = np.unique(order[np.add.outer(crowded, np.arange(3))] // n_vertices)
         raise TangledMesh(
-            f"facet (nodes {facets[order[i]].tolist()}) is shared by 3 or more elements "
-            f"({', '.join(str(c) for c in order[i:i + 3] // n_vertices)}, …): they overlap. "
-            f"Elements on such facets: {_listed(elements)}", elements)
+            f"facet (nodes {cell_facet(cells, order[i]).tolist()}) is shared by 3 or more "
+            f"elements ({', '.join(str(c) for c in order[i:i + 3] // n_vertices)}, …): they "
+            f"overlap. Elements on such facets: {_listed(elements)}", elements)
     first, second = order[:-1][same], order[1:][same]
     sides = facet_sides(cells).ravel()
     folded = sides[first] == sides[second]
@@ -323,13 +324,13 @@ def _check_tangled(points: np.ndarray, cells: np.ndarray) -> np.ndarray | None:
         a, b = pairs[0]
         raise TangledMesh(
             f"elements {a} and {b} overlap: both lie on the same side of their shared facet "
-            f"(nodes {facets[first[folded][0]].tolist()}), so the mesh is folded (tangled); "
-            "re-orienting elements cannot fix that, move the nodes. Overlapping elements: "
-            f"{_listed(elements)}", elements)
+            f"(nodes {cell_facet(cells, first[folded][0]).tolist()}), so the mesh is folded "
+            "(tangled); re-orienting elements cannot fix that, move the nodes. Overlapping "
+            f"elements: {_listed(elements)}", elements)
     alone = np.ones(len(keys), dtype=bool)  # in sorted order: a facet of one cell only
     alone[1:] &= ~same
     alone[:-1] &= ~same
-    return keys[order[alone]]
+    return keys[alone]
 
 
 def _check_material_types(problem: Problem) -> None:

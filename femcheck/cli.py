@@ -90,6 +90,30 @@ def check_problems_build(case_names: list[str], levels: list[int] | None, params
     return built
 
 
+def probe_adapters_meanwhile(names: list[str]) -> None:
+    """Ask each built-in adapter's ``available()`` in a daemon thread of its own, now.
+
+    An answer may be an import in a child process (FEniCSx: dolfinx, petsc4py and mpi4py,
+    ~3 s), remembered for the run (adapters.base.module_available): asked while the
+    Problems are validated, it is ready when the run asks. Nothing is solved before the
+    validation: these only import. A daemon thread: a usage error exits without waiting.
+    """
+    import threading
+
+    from femcheck.adapters import ADAPTERS, get_adapter
+
+    def probe(name: str) -> None:
+        try:
+            get_adapter(name).available()
+        except Exception:  # asked again, and reported, where the run needs the answer
+            pass
+
+    for name in names:
+        if name in ADAPTERS:
+            threading.Thread(target=probe, args=(name,), daemon=True,
+                             name=f"femcheck-probe-{name}").start()
+
+
 def check_factories_build(factories: list[str], levels: list[int] | None,
                           params: dict) -> dict:
     """Each ``--problem module:function``: the module imports (from the current directory,
@@ -320,6 +344,7 @@ def command_run(args: argparse.Namespace) -> int:
         check_case_labels(selection)
     except ValueError as error:
         raise UsageError(str(error)) from None
+    probe_adapters_meanwhile(adapter_names)  # while the Problems are built and validated
     built = check_problems_build(case_names, levels, params, args.case_file)
     built |= check_factories_build(args.problem, levels, params)
     check_user_adapters_import(adapter_names, args.timeout)

@@ -21,6 +21,7 @@ import scipy.sparse as sp
 
 from femcheck.contracts.geometry import signed_measures
 from femcheck.contracts.problem import TENSOR_COMPONENTS, Material
+from femcheck.reference.elements import gradients_and_measures
 from femcheck.reference.material import lame_parameters, plane_stress_lambda
 from femcheck.reference.postprocess import displacement_gradients
 
@@ -32,12 +33,12 @@ def strain_tensors(gradient: np.ndarray, material: Material) -> np.ndarray:
     """ε = ½(∇u + ∇uᵀ) from displacement gradients (…, dim, dim), as (…, n_components);
     in 2D with the out-of-plane ε_zz of the material's plane mode."""
     dim = gradient.shape[-1]
-    symmetric = 0.5 * (gradient + np.swapaxes(gradient, -1, -2))
-    components = [symmetric[..., i, j] if max(i, j) < dim else None
+    # only the components kept: ½(∂u_i/∂x_j + ∂u_j/∂x_i), the same bits as the whole tensor
+    components = [0.5 * (gradient[..., i, j] + gradient[..., j, i]) if max(i, j) < dim else None
                   for i, j in (_INDEX[c] for c in TENSOR_COMPONENTS[dim])]
     if dim == 2:
         lam, mu = lame_parameters(material.E, material.nu)
-        in_plane = symmetric[..., 0, 0] + symmetric[..., 1, 1]
+        in_plane = components[0] + components[1]
         components[2] = (-lam / (lam + 2.0 * mu) * in_plane if material.plane == "stress"
                          else np.zeros_like(in_plane))
     return np.stack(components, axis=-1)
@@ -90,14 +91,58 @@ def nodal_averages(points: np.ndarray, cells: np.ndarray, values: np.ndarray,
     ``cells`` may be a subset of the mesh's: a node's average is exact when all of its
     elements are among them; a node in none of them gets NaN.
     """
-    weights = np.repeat(np.abs(signed_measures(points, cells)), cells.shape[1])
-    rows, columns = cells.ravel(), np.repeat(np.arange(len(cells)), cells.shape[1])
-    spread = sp.csr_matrix((weights, (rows, columns)), shape=(n_nodes, len(cells)))
+    return _averaged(_spread(np.abs(signed_measures(points, cells)), cells, n_nodes), values)
+
+
+def _spread(measures: np.ndarray, cells: np.ndarray, n_nodes: int) -> sp.csr_matrix:
+    """The (n_nodes, n_cells) matrix of |T| at (node of T, T): built column by column (each
+    element's nodes one column), then transposed into rows; half the time of sorting the
+    same entries as a COO matrix at two million cells, and the same matrix."""
+    n_cells, n_vertices = cells.shape
+    return sp.csc_matrix((np.repeat(measures, n_vertices), cells.ravel(),
+                          np.arange(0, n_cells * n_vertices + 1, n_vertices)),
+                         shape=(n_nodes, n_cells)).tocsr()
+
+
+def _averaged(spread: sp.csr_matrix, values: np.ndarray) -> np.ndarray:
+    """Σ_T |T| v_T / Σ_T |T| at every node, given ``_spread`` of the cells of ``values``."""
     total = np.asarray(spread.sum(axis=1)).ravel()
-    flat = values.reshape(len(cells), -1)
+    flat = values.reshape(spread.shape[1], -1)
     with np.errstate(invalid="ignore", divide="ignore"):
         averaged = (spread @ flat) / total[:, None]
-    return averaged.reshape((n_nodes, *values.shape[1:]))
+    return averaged.reshape((spread.shape[0], *values.shape[1:]))
+
+
+@dataclass(frozen=True)
+class ElementGeometry:
+    """One mesh's shape-function gradients and measure-weighted averaging, made once for
+    the strains and stresses of every displacement on it (each adapter's at a level)."""
+
+    cells: np.ndarray
+    gradients: np.ndarray  # G[q, i, e] = ∂N_i/∂x_q (reference.elements)
+    spread: sp.csr_matrix  # ``_spread``: |T| at (node of T, T)
+
+    @classmethod
+    def of(cls, points: np.ndarray, cells: np.ndarray) -> "ElementGeometry":
+        gradients, measures = gradients_and_measures(points, cells)
+        return cls(cells, gradients, _spread(measures, cells, len(points)))
+
+    def displacement_gradients(self, displacement: np.ndarray) -> np.ndarray:
+        """∂u_p/∂x_q = Σ_i u_p(node i) ∂N_i/∂x_q per element, (n_cells, dim, dim): the sum
+        of ``reference.postprocess.displacement_gradients``, vertex by vertex on
+        contiguous columns (the same values, ~5x faster than its einsum at 2e6 cells)."""
+        dim, n_vertices = self.gradients.shape[:2]
+        gradient = np.empty((len(self.cells), dim, dim))
+        vertices = [np.ascontiguousarray(self.cells[:, i]) for i in range(n_vertices)]
+        for p in range(dim):
+            column = np.ascontiguousarray(displacement[:, p])
+            at_vertex = [column[nodes] for nodes in vertices]
+            for q in range(dim):
+                total = at_vertex[0] * self.gradients[q, 0]
+                for i in range(1, n_vertices):
+                    total += at_vertex[i] * self.gradients[q, i]
+                gradient[:, p, q] = total
+        return gradient
 
 
 @dataclass(frozen=True)
@@ -114,12 +159,15 @@ class StrainStressFields:
 
 
 def strain_stress_fields(points: np.ndarray, cells: np.ndarray, displacement: np.ndarray,
-                         material: Material) -> StrainStressFields:
-    """Every strain and stress field the reports write, from a nodal displacement."""
-    strain = element_strains(points, cells, displacement, material)
+                         material: Material, geometry: ElementGeometry | None = None
+                         ) -> StrainStressFields:
+    """Every strain and stress field the reports write, from a nodal displacement
+    (``geometry``: the mesh's ``ElementGeometry``, when several fields share it)."""
+    geometry = ElementGeometry.of(points, cells) if geometry is None else geometry
+    strain = strain_tensors(geometry.displacement_gradients(displacement), material)
     stress = stress_tensors(strain, material)
     # both averaged in one product (the weights built once; each column as on its own)
-    nodal = nodal_averages(points, cells, np.concatenate([strain, stress], axis=1), len(points))
+    nodal = _averaged(geometry.spread, np.concatenate([strain, stress], axis=1))
     nodal_strain, nodal_stress = np.split(nodal, 2, axis=1)
     return StrainStressFields(
         components=TENSOR_COMPONENTS[points.shape[1]],
@@ -153,6 +201,6 @@ def field_arrays(fields: StrainStressFields) -> dict[str, np.ndarray]:
             "nodal_von_mises": fields.nodal_von_mises}
 
 
-__all__ = ["PARAVIEW_TENSOR_ORDER", "StrainStressFields", "element_strains", "field_arrays",
-           "nodal_averages", "paraview_tensor", "strain_stress_fields", "strain_tensors",
-           "stress_tensors", "von_mises"]
+__all__ = ["PARAVIEW_TENSOR_ORDER", "ElementGeometry", "StrainStressFields", "element_strains",
+           "field_arrays", "nodal_averages", "paraview_tensor", "strain_stress_fields",
+           "strain_tensors", "stress_tensors", "von_mises"]

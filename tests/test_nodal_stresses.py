@@ -105,3 +105,42 @@ def test_a_large_mesh_is_written_stored_with_the_same_arrays(nodal, tmp_path, mo
     assert 'compressor=' in (nodal / "square_L1.vtu").read_text(errors="ignore")[:2000]
     np.testing.assert_array_equal(meshio.read(tmp_path / "square_L1.vtu").point_data["u_skfem"],
                                   nodal_output._as_3d(npz["displacement"]))
+
+
+@pytest.mark.parametrize("name, params", [("square", {}), ("cantilever", {"plane": "stress"}),
+                                          ("cantilever3d", {"perturb": 0.2})])
+def test_fields_from_a_shared_geometry_equal_the_oracles_formulas(name, params):
+    # The report's fields use one ElementGeometry per level (gradients summed vertex by
+    # vertex, the averaging matrix built column-wise); they must equal the oracle's own
+    # displacement gradients and a measure-weighted average written out node by node.
+    # 1e-14 relative: the same sums of four or three terms, at most in another order.
+    from femcheck.contracts.geometry import signed_measures
+    from femcheck.reference.postprocess import displacement_gradients
+    from femcheck.strain_stress import (
+        ElementGeometry,
+        strain_stress_fields,
+        strain_tensors,
+        stress_tensors,
+    )
+
+    problem = cases.build(name, 1, **params)
+    points, cells = problem.mesh.points, problem.mesh.cells
+    u = np.random.default_rng(7).normal(size=points.shape)
+    geometry = ElementGeometry.of(points, cells)
+    gradient = displacement_gradients(points, cells, u)
+    np.testing.assert_allclose(geometry.displacement_gradients(u), gradient,
+                               rtol=1e-14, atol=1e-14 * np.abs(gradient).max())
+    strain = strain_tensors(gradient, problem.material)
+    stress = stress_tensors(strain, problem.material)
+    measure = np.abs(signed_measures(points, cells))
+    expected = np.zeros((len(points), stress.shape[1]))
+    weight = np.zeros(len(points))
+    for cell, value, size in zip(cells, stress, measure):
+        expected[cell] += size * value
+        weight[cell] += size
+    expected /= weight[:, None]
+    for fields in (strain_stress_fields(points, cells, u, problem.material, geometry),
+                   strain_stress_fields(points, cells, u, problem.material)):
+        scale = np.abs(stress).max()
+        np.testing.assert_allclose(fields.element_stress, stress, rtol=1e-14, atol=1e-14 * scale)
+        np.testing.assert_allclose(fields.nodal_stress, expected, rtol=1e-13, atol=1e-13 * scale)

@@ -430,3 +430,47 @@ def test_facet_sides_agree_with_geometry(dim):
     facets = geometry.cell_facets(cells)
     positive = signed_measures(points, np.column_stack([facets, cells.ravel()])) > 0
     np.testing.assert_array_equal(geometry.facet_sides(cells).ravel() == 0, positive)
+
+
+@pytest.mark.parametrize("dim, n_nodes", [(1, 50), (2, 50), (3, 50), (3, 2**21)])
+def test_cell_facet_keys_equal_the_keys_of_the_sorted_facets(dim, n_nodes):
+    # The tangle check packs each facet's key from the cell's columns (min, median, max)
+    # instead of sorting the rows of cell_facets; the keys, and so the boundary facets the
+    # boundary check matches groups against, must be the same (2**21 nodes in 3D: too many
+    # to pack into an int64, the raw-bytes keys of facet_keys).
+    rng = np.random.default_rng(dim)
+    cells = np.array([rng.choice(n_nodes, dim + 1, replace=False) for _ in range(300)])
+    expected = geometry.facet_keys(geometry.cell_facets(cells), n_nodes)
+    obtained = geometry.cell_facet_keys(cells, n_nodes)
+    assert obtained.dtype == expected.dtype
+    np.testing.assert_array_equal(obtained, expected)
+    rows = rng.choice(len(expected), 20, replace=False)
+    for row in rows:
+        np.testing.assert_array_equal(geometry.cell_facet(cells, row),
+                                      geometry.cell_facets(cells)[row])
+
+
+def test_folded_mesh_message_names_the_facet_the_two_elements_share(square):
+    mesh = folded(square.mesh, (1.0, 0.5), (1.7, 0.45))
+    with pytest.raises(v.TangledMesh) as info:
+        v.validate(replace(square, mesh=mesh))
+    message = str(info.value)
+    a, b = (int(e) for e in message.split("elements ")[1].split(" overlap")[0].split(" and "))
+    facet = [int(n) for n in message.split("facet (nodes [")[1].split("]")[0].split(", ")]
+    assert set(facet) <= set(mesh.cells[a]) and set(facet) <= set(mesh.cells[b])
+
+
+def test_node_components_label_as_the_node_graph_does():
+    # Three separate pieces, numbered out of order, and a node-to-node graph as reference:
+    # the same labels (by lowest node), which the rigid-body check names components by.
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    rng = np.random.default_rng(3)
+    pieces = [rng.choice(np.arange(k, 60, 3), size=(40, 4)) for k in range(3)]
+    cells = np.concatenate(pieces)[rng.permutation(120)]
+    graph = sp.coo_matrix((np.ones(3 * len(cells)), (np.repeat(cells[:, 0], 3),
+                                                     cells[:, 1:].ravel())), shape=(60, 60))
+    expected = connected_components(graph, directed=False)[1]
+    np.testing.assert_array_equal(rigid_modes.node_components(cells, 60), expected)
+    assert len(set(expected)) >= 3

@@ -13,7 +13,12 @@ import numpy as np
 
 from femcheck.oracle import ORACLE
 from femcheck.runner import CaseLevel, RunResult, file_name_safe
-from femcheck.strain_stress import field_arrays, paraview_tensor, strain_stress_fields
+from femcheck.strain_stress import (
+    ElementGeometry,
+    field_arrays,
+    paraview_tensor,
+    strain_stress_fields,
+)
 
 #: from this many nodes the NPZ and VTU files are stored, not deflated: zlib took 17 of the
 #: report's 23 s at 1e6 dofs (338k nodes) and shrinks these float fields ~4x
@@ -38,11 +43,13 @@ def write_nodal_level(run: CaseLevel, folder: Path) -> None:
         stem = f"{run.case}_L{run.level}"
         point_data, cell_data = {}, {}  # nodal averages of ε, σ; element values of σ
         oracle = run.solutions.get(ORACLE)
+        geometry = None  # the mesh's gradients and averaging weights, made once per level
         for name, solution in run.solutions.items():
             if not solution.ok or solution.displacement is None:
                 continue
+            geometry = geometry or ElementGeometry.of(mesh.points, mesh.cells)
             fields = strain_stress_fields(mesh.points, mesh.cells, solution.displacement,
-                                          run.problem.material)
+                                          run.problem.material, geometry)
             # a user's adapter is "module:Class": no ':' in a file name (Windows, zip, scp)
             write_npz(folder / file_name_safe(f"{stem}_{name}.npz"), compressed,
                       points=mesh.points, cells=mesh.cells, displacement=solution.displacement,
