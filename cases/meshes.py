@@ -188,6 +188,13 @@ def _five_table(parity: int) -> np.ndarray:
     return np.array([central.tolist()] + corners)
 
 
+def _oriented(table: np.ndarray, flipped: bool) -> np.ndarray:
+    """A table of tets on the cube's corners (corner (a, b, c) at a + 2b + 4c), each row
+    ordered as ``orient`` orders it on the unit cube, or on a mirrored one (``flipped``)."""
+    unit = np.array([[a, b, c] for c in (0, 1) for b in (0, 1) for a in (0, 1)], dtype=float)
+    return orient(-unit if flipped else unit, table)
+
+
 def box(nx: int, ny: int, nz: int, lower=(0.0, 0.0, 0.0), upper=(1.0, 1.0, 1.0),
         pattern: str = "kuhn") -> Mesh:
     """Tetrahedral mesh of the box [lower, upper] with nx × ny × nz cubes split by ``pattern``
@@ -197,12 +204,18 @@ def box(nx: int, ny: int, nz: int, lower=(0.0, 0.0, 0.0), upper=(1.0, 1.0, 1.0),
         raise ValueError(f"pattern = {pattern!r}; choose one of {TET_PATTERNS}")
     points = _grid_points((nx, ny, nz), lower, upper)
     corners, parity = _cube_vertices(nx, ny, nz)
+    # Every cube is the unit cube scaled by the grid spacings: its tets have the unit
+    # cube's orientation times the sign of the spacings' product, so the tables are
+    # oriented once on the unit cube instead of every tet (the cells ``orient`` gives,
+    # without two million signed volumes).
+    flipped = np.prod(np.sign(np.subtract(upper, lower, dtype=float))) < 0
     if pattern == "kuhn":
-        cells = corners[:, _kuhn_table()]
+        cells = corners[:, _oriented(_kuhn_table(), flipped)]
     else:
-        tables = np.stack([_five_table(0), _five_table(1)])  # (2, 5, 4)
+        tables = np.stack([_oriented(_five_table(0), flipped),
+                           _oriented(_five_table(1), flipped)])  # (2, 5, 4)
         cells = corners[np.arange(len(parity))[:, None, None], tables[parity]]
-    cells = orient(points, cells.reshape(-1, 4))
+    cells = cells.reshape(-1, 4)
     return Mesh(points=points, cells=cells, boundaries=side_groups(points, cells),
                 diagonal=pattern)
 

@@ -205,10 +205,11 @@ def run_suite(
     ``update_baselines``) and the
     number of finest levels an observed order is fitted on (``fit_levels``, all when None).
     ``built``: Problems the caller built already, by ``runner.spec_key`` (not built again).
-    ``analyse_while_solving``: each case level's rows and nodal files are made in a thread as
-    soon as its last adapter is solved, and a case's plots once its last level is, while
-    later levels solve (the result is the same either way: a level's analysis depends on
-    that level alone, a case's plots on its levels alone).
+    ``analyse_while_solving``: each case level's rows are made in a thread as soon as its
+    last adapter is solved (its nodal files in another, waited for before the report is
+    published), and a case's plots once its last level is, while later levels solve (the
+    result is the same either way: a level's analysis depends on that level alone, a
+    case's plots on its levels alone).
     """
     from femcheck.contracts.checks import DEFAULT_BASELINE_DIR
     from femcheck.published_checks import published_checks
@@ -238,6 +239,10 @@ def run_suite(
     nodal = stage_report_folder(Path(report_dir)) / "nodal" if analyse_while_solving else None
     analyser = ThreadPoolExecutor(1, thread_name_prefix="femcheck-analysis")
     analysed = {}  # id(run) → the future of its rows
+    # a level's nodal files (seconds at 1e6 dofs) are written beside its analysis, the
+    # checks and the report's other files; the folder is published once they are in
+    nodal_writer = ThreadPoolExecutor(1, thread_name_prefix="femcheck-nodal")
+    nodal_levels = []  # the futures of the levels' nodal files
     levels_left = Counter(case for case, _, _ in planned_runs(selection))
     case_rows: dict[str, list[ResultRow]] = {}
     drawn: dict[str, dict[str, list[Path]]] = {}  # each case's plots, once its last level is in
@@ -246,7 +251,7 @@ def run_suite(
         rows = analyse_run(run, cache)
         if nodal is not None:
             nodal.mkdir(exist_ok=True)
-            write_nodal_level(run, nodal)
+            nodal_levels.append(nodal_writer.submit(write_nodal_level, run, nodal))
             case_rows.setdefault(run.case, []).extend(rows)
             levels_left[run.case] -= 1
             if levels_left[run.case] == 0:  # levels are analysed in planned order
@@ -285,14 +290,17 @@ def run_suite(
         duration = time.perf_counter() - started
         result = RunResult(selection, runs, rows, convergence, checks, env, duration, phases)
         index = write_report(result, Path(report_dir), cache, nodal_written=nodal is not None,
-                             drawn_plots=drawn)
+                             drawn_plots=drawn,
+                             nodal_finished=lambda: [level.result() for level in nodal_levels])
     except BaseException:  # an interrupted or failed run leaves no staging folder behind
         analyser.shutdown(wait=True, cancel_futures=True)  # nothing is written after this
+        nodal_writer.shutdown(wait=True, cancel_futures=True)
         if nodal is not None:
             shutil.rmtree(nodal.parent, ignore_errors=True)
         raise
     finally:
         analyser.shutdown(wait=True, cancel_futures=True)
+        nodal_writer.shutdown(wait=True, cancel_futures=True)
     return result, index
 
 

@@ -55,3 +55,21 @@ def test_overlapped_and_sequential_analysis_give_identical_reports(tmp_path):
         assert (folders[True] / name).read_bytes() == (folders[False] / name).read_bytes(), name
     # nothing is left beside the report: the staging folder was renamed into place
     assert sorted(p.name for p in tmp_path.iterdir()) == ["False", "True"]
+
+
+def test_nodal_files_that_fail_fail_the_run_and_leave_no_report(tmp_path, monkeypatch):
+    # the nodal files are written in a thread of their own, beside the rest of the report:
+    # their error still reaches the caller, and no half-written report folder is left
+    import pytest
+
+    from femcheck import run_report
+
+    def disk_full(run, folder):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(run_report, "write_nodal_level", disk_full)
+    with pytest.raises(OSError, match="No space left"):
+        run_suite(Selection(cases=["square"], levels=[0, 1], adapters=["reference"]),
+                  report_dir=tmp_path / "report", baseline_dir=tmp_path / "baselines",
+                  use_cache=False, quiet=True)
+    assert [path.name for path in tmp_path.iterdir() if path.name != "baselines"] == []

@@ -349,3 +349,25 @@ def test_mesh_file_errors_name_the_problem(tmp_path):
     expected = r"dirichlet\[0\].boundary: .*'top'.*\['left', 'right'\]"
     with pytest.raises(cases.CaseError, match=expected):
         cases.load_case(tmp_path / "nogroup.toml")
+
+
+@pytest.mark.parametrize("pattern", ["kuhn", "five"])
+@pytest.mark.parametrize("lower, upper", [((0.0, -0.5, -0.5), (3.0, 0.5, 0.5)),
+                                          ((1.0, 0.0, 0.0), (0.0, 1.0, 1.0)),   # x reversed
+                                          ((1.0, 1.0, 0.0), (0.0, 0.0, 2.0))])  # x, y reversed
+def test_box_tables_oriented_once_give_the_cells_orient_gives(pattern, lower, upper):
+    # box orients its tet tables on the unit cube (mirrored when the spacings' product is
+    # negative) instead of every tet: the very cells orient makes of the raw tables, all
+    # positively oriented
+    from femcheck.cases.meshes import _cube_vertices, _five_table, _kuhn_table, box, orient
+    from femcheck.contracts.geometry import signed_measures
+
+    mesh = box(4, 3, 2, lower, upper, pattern=pattern)
+    corners, parity = _cube_vertices(4, 3, 2)
+    if pattern == "kuhn":
+        raw = corners[:, _kuhn_table()]
+    else:
+        tables = np.stack([_five_table(0), _five_table(1)])
+        raw = corners[np.arange(len(parity))[:, None, None], tables[parity]]
+    np.testing.assert_array_equal(mesh.cells, orient(mesh.points, raw.reshape(-1, 4)))
+    assert (signed_measures(mesh.points, mesh.cells) > 0).all()

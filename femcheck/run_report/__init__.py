@@ -17,6 +17,7 @@ import json
 import shutil
 import time
 from pathlib import Path
+from typing import Callable
 
 import pandas as pd
 
@@ -33,7 +34,8 @@ from .staging import publish_report_folder, stage_report_folder
 
 
 def write_report(result: RunResult, folder: Path, cache: ResultCache | None = None,
-                 nodal_written: bool = False, drawn_plots: dict | None = None) -> Path:
+                 nodal_written: bool = False, drawn_plots: dict | None = None,
+                 nodal_finished: Callable[[], None] | None = None) -> Path:
     """Write every report file into ``folder``; returns the path of index.md.
 
     Everything is written into a staging folder (``stage_report_folder``) that is renamed
@@ -42,11 +44,15 @@ def write_report(result: RunResult, folder: Path, cache: ResultCache | None = No
     ``cache`` (none kept without one). ``nodal_written``: the staging folder's nodal/
     holds every level's files already (the harness writes them while solving);
     ``drawn_plots``: each case's plots drawn into it already (``run_figures.case_plots``).
+    ``nodal_finished``: waits for nodal files still being written (raising their error),
+    called once the other files are written, before the folder is renamed into place.
     """
     folder = Path(folder)
     staging = stage_report_folder(folder)
     try:
         write_report_files(result, staging, cache, nodal_written, drawn_plots)
+        if nodal_finished is not None:
+            nodal_finished()
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise

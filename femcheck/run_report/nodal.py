@@ -64,6 +64,9 @@ def write_nodal_level(run: CaseLevel, folder: Path) -> None:
             if oracle is not None and oracle.ok and name != ORACLE:
                 difference = solution.displacement - oracle.displacement
                 point_data[f"u_{name}_minus_{ORACLE}"] = _as_3d(difference)
+        # the VTU needs only its arrays: the last field's element tensors and the mesh's
+        # gradients go before meshio copies and encodes (~0.4 GB less peak at 1e6 dofs)
+        geometry = fields = None
         if not point_data or mesh.dim == 1:
             return
         cell_type = {2: "triangle", 3: "tetra"}[mesh.dim]
