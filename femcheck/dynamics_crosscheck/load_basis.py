@@ -63,9 +63,12 @@ class LoadsInTime:
         #: the step whose load fields are largest (where the matrix comparison looks at f)
         self.peak_step = int(np.argmax(np.abs(G).max(axis=0, initial=0.0)))
         self.point_loads = np.column_stack([point_load_vector(p) for p in problems])
-        U, sigma, Vt = np.linalg.svd(G, full_matrices=False)
+        # a traction's field is zero off its group: the SVD of the rows that are not
+        used = np.flatnonzero(np.abs(G).max(axis=1, initial=0.0) > 0)
+        U, sigma, Vt = np.linalg.svd(G[used], full_matrices=False)
         kept = sigma > sigma[:1].max(initial=0.0) * max(G.shape) * np.finfo(float).eps
-        self.basis = U[:, kept]                          # (rows, R): the fields assembled
+        self.basis = np.zeros((G.shape[0], int(kept.sum())))  # (rows, R): the fields assembled
+        self.basis[used] = U[:, kept]
         self.coefficients = (sigma[kept, None] * Vt[kept]).T  # (n_steps + 1, R)
         dofs = [constrained_dofs(p) for p in problems]
         self.constrained = dofs[0][0]
