@@ -1,8 +1,10 @@
 """Run one adapter on one Problem in its own process, with a timeout, and never raise.
 
-The child (``python -m femcheck.adapters.worker``, under ``mpirun -n N`` for N > 1) rebuilds the
-Problem from a spec ``{"factory": "module:function", "args": [...], "kwargs": {...}}``,
-solves it and writes the Solution to a temporary .npz. A crash, a signal, a timeout, a
+The child (``python -m femcheck.adapters.worker``, under ``mpirun -n N`` for N > 1) maps the
+Problem the harness built from a file in the child's temporary folder
+(``contracts.problem_file``, removed with the folder) or, when the harness passes none,
+rebuilds it from the spec ``{"factory": "module:function", "args": [...], "kwargs": {...}}``;
+it solves it and writes the Solution to a temporary .npz. A crash, a signal, a timeout, a
 failed import or a missing framework comes back as a Solution with status "failed",
 "timeout" or "skipped" and the reason (with the tail of the child's stderr), so one bad
 adapter never costs the results of the others.
@@ -32,11 +34,13 @@ KILL_GRACE_SECONDS = 2.0
 
 
 def run_isolated(adapter: str, spec: dict, options: dict | None = None, timeout: float = 600.0,
-                 n_ranks: int = 1) -> Solution:
+                 n_ranks: int = 1, problem=None) -> Solution:
     """The Solution of ``adapter`` (a registered name or "module:Class") on ``spec``'s Problem.
 
     ``timings["wall"]`` is the child's wall time as seen from here (start-up, imports and
-    JIT included). ``n_ranks`` > 1 runs the child under ``mpirun -n n_ranks``.
+    JIT included). ``n_ranks`` > 1 runs the child under ``mpirun -n n_ranks``. ``problem``:
+    the Problem built from ``spec`` here, handed to the child as a file instead of the
+    child building it again.
     """
     args = list(spec.get("args", [])) if isinstance(spec, dict) else []
     case = str(args[0]) if args else "?"
@@ -44,7 +48,7 @@ def run_isolated(adapter: str, spec: dict, options: dict | None = None, timeout:
     try:
         with tempfile.TemporaryDirectory(prefix="femcheck-") as folder:
             return _run_child(adapter, spec, options or {}, timeout, n_ranks, Path(folder), case,
-                              level)
+                              level, problem)
     except Exception as error:  # a bad spec, an unwritable temp dir, a missing mpirun ...
         return failed(adapter, case, level, f"isolation error: {type(error).__name__}: {error}")
 
@@ -101,11 +105,29 @@ def child_command(arguments: list[str], n_ranks: int) -> tuple[list[str], dict]:
     return command, env
 
 
-def _run_child(adapter, spec, options, timeout, n_ranks, folder: Path, case, level) -> Solution:
+def problem_file_for_child(problem, path: Path) -> str | None:
+    """Write ``problem`` to ``path`` for a child to map (contracts.problem_file); None when
+    there is none, or it cannot be written (the child then builds it from the spec)."""
+    if problem is None:
+        return None
+    from femcheck.contracts.problem_file import save_problem
+
+    try:
+        save_problem(path, problem)
+    except Exception:  # an unpicklable user parameter, a full disk: the spec still works
+        path.unlink(missing_ok=True)
+        return None
+    return str(path)
+
+
+def _run_child(adapter, spec, options, timeout, n_ranks, folder: Path, case, level,
+               problem=None) -> Solution:
     out = folder / "solution.npz"
     job = folder / "job.json"
     job.write_text(json.dumps({"adapter": adapter, "spec": spec, "options": options,
-                               "out": str(out), "mpi": n_ranks > 1}))
+                               "out": str(out), "mpi": n_ranks > 1,
+                               "problem_file": problem_file_for_child(
+                                   problem, folder / "problem.bin")}))
     command, env = child_command([str(job)], n_ranks)
     stderr_path = folder / "stderr.txt"
     start = time.perf_counter()

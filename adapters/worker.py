@@ -5,11 +5,14 @@ line each from the JOBS FIFO, each answered on DONE; see adapters.worker_pool), 
 needs to know of a user's adapter without importing it itself).
 
 The job names the adapter, the Problem factory ("module:function" + args/kwargs), the
-options and the output path. Whatever happens, rank 0 tries to write a Solution: an
-exception becomes status "failed" (unavailable framework or missing capability:
-"skipped") with the reason. Its ``extra["code_manifest"]`` lists the sha256 of every
-non-installed source file the child imported, which the result cache re-checks. An
-exception on another rank aborts the MPI job, so the parent sees a crash instead of a hang.
+options and the output path, and may name the file of the Problem the harness built
+(``"problem_file"``, contracts.problem_file): every rank then maps it instead of
+building the Problem again (validating it only when the spec is not marked "validated").
+Whatever happens, rank 0 tries to write a Solution: an exception becomes status "failed"
+(unavailable framework or missing capability: "skipped") with the reason. Its
+``extra["code_manifest"]`` lists the sha256 of every non-installed source file the child
+imported, which the result cache re-checks. An exception on another rank aborts the MPI
+job, so the parent sees a crash instead of a hang.
 Every child ends itself when the process that started it, or the harness, is gone
 (``watch_parent``): a killed harness leaves no orphan behind.
 """
@@ -24,7 +27,7 @@ import threading
 import time
 import traceback
 
-from femcheck.contracts.problem import build_problem
+from femcheck.contracts.problem import Problem, build_problem
 from femcheck.contracts.solution import Solution, failed, save_solution
 from femcheck.contracts.sources import imported_sources
 
@@ -38,7 +41,10 @@ def run_job(job: dict):
     case, level = str(args[0]) if args else "?", int(args[1]) if len(args) > 1 else -1
     try:
         adapter = get_adapter(job["adapter"])
-        problem = build_problem(job["spec"])
+        started = time.perf_counter()
+        problem = job_problem(job)
+        obtained = {"problem_source": "file" if job.get("problem_file") else "spec",
+                    "problem_seconds": time.perf_counter() - started}
         skip = skip_reason(adapter, problem)
         if skip is not None:
             return failed(job["adapter"], problem.name, problem.level, skip, status="skipped")
@@ -46,10 +52,29 @@ def run_job(job: dict):
         if not isinstance(solution, Solution):  # it could not even be written: say what it was
             return failed(job["adapter"], case, level, f"{job['adapter']}: solve() returned a "
                           f"{type(solution).__name__}, expected a femcheck Solution")
+        solution.extra.update(obtained)  # how this rank got its Problem, and how fast
         return solution
     except Exception as error:
         traceback.print_exc()
         return failed(job["adapter"], case, level, f"{type(error).__name__}: {error}")
+
+
+def job_problem(job: dict) -> Problem:
+    """The job's Problem: mapped from the harness's file when it sent one, else built.
+
+    The harness validated the Problem it wrote; a spec it did not mark "validated" (a case
+    file, a user's factory) is validated again here, as a rebuild from it would be.
+    """
+    if not job.get("problem_file"):
+        return build_problem(job["spec"])
+    from femcheck.contracts.problem_file import load_problem
+
+    problem = load_problem(job["problem_file"])
+    if job["spec"].get("validated") is not True:
+        from femcheck.contracts.validation import validate
+
+        validate(problem)
+    return problem
 
 
 def describe(name: str, call_available: bool) -> None:

@@ -35,7 +35,14 @@ from pathlib import Path
 
 from femcheck.contracts.solution import Solution, failed, load_solution
 
-from .isolation import REPO_ROOT, child_command, describe_exit, kill_group, stderr_tail
+from .isolation import (
+    REPO_ROOT,
+    child_command,
+    describe_exit,
+    kill_group,
+    problem_file_for_child,
+    stderr_tail,
+)
 
 POLL_SECONDS = 0.05  # how often a waiting harness looks whether its worker is still alive
 
@@ -75,24 +82,30 @@ class WarmWorker:
         return self.process.poll() is None
 
     def solve(self, spec: dict, options: dict, timeout: float, case: str, level: int,
-              started: float | None = None) -> Solution:
+              started: float | None = None, problem=None) -> Solution:
         """The Solution of one job; never raises for the adapter's failures.
 
         ``started`` (perf_counter) is when the harness began on this run (before starting
         this worker, if it had to): the wall time and the timeout count from there.
+        ``problem``: the Problem built from ``spec``, handed over as a file in the
+        worker's folder (removed once answered) instead of the worker building it again.
         """
         started = time.perf_counter() if started is None else started
         self.jobs_done += 1
         out = self.folder / f"solution-{self.jobs_done}.npz"
+        problem_path = self.folder / f"problem-{self.jobs_done}.bin"
         offset = self.stderr_path.stat().st_size
         job = {"id": self.jobs_done, "adapter": self.adapter, "spec": spec, "options": options,
-               "out": str(out), "mpi": self.n_ranks > 1}
+               "out": str(out), "mpi": self.n_ranks > 1,
+               "problem_file": problem_file_for_child(problem, problem_path)}
         try:
             os.write(self._jobs, (json.dumps(job) + "\n").encode())
             answered = self._wait_answer(started, timeout)
         except BaseException:  # Ctrl-C or SIGTERM of the harness: the worker goes with it
             self.close()
             raise
+        finally:
+            problem_path.unlink(missing_ok=True)
         wall = time.perf_counter() - started
         if answered is None:
             kill_group(self.process)  # before reading its stderr: nothing more comes
@@ -184,8 +197,9 @@ class WorkerPool:
         self.closed = False
 
     def solve(self, adapter: str, spec: dict, options: dict | None = None,
-              timeout: float = 600.0, n_ranks: int = 1) -> Solution:
-        """The Solution of ``adapter`` on ``spec``'s Problem, from a warm worker."""
+              timeout: float = 600.0, n_ranks: int = 1, problem=None) -> Solution:
+        """The Solution of ``adapter`` on ``spec``'s Problem (``problem``, when the harness
+        built it: handed over as a file), from a warm worker."""
         args = list(spec.get("args", [])) if isinstance(spec, dict) else []
         case = str(args[0]) if args else "?"
         level = int(args[1]) if len(args) > 1 and isinstance(args[1], int) else -1
@@ -198,7 +212,7 @@ class WorkerPool:
             return failed(adapter, case, level,
                           f"isolation error: {type(error).__name__}: {error}")
         try:
-            solution = worker.solve(spec, options or {}, timeout, case, level, started)
+            solution = worker.solve(spec, options or {}, timeout, case, level, started, problem)
         finally:
             with self._lock:
                 self._busy.discard(worker)

@@ -110,7 +110,9 @@ class DaskBackend:
         return {"cores": n_cores}
 
     def solve(self, adapter: str, spec: dict, options: dict | None = None,
-              timeout: float = 600.0, n_ranks: int = 1) -> Solution:
+              timeout: float = 600.0, n_ranks: int = 1, problem=None) -> Solution:
+        """``problem`` is not sent: a task may run on another machine, which builds it
+        from the spec (the Dask worker's child, as a fresh process would)."""
         from femcheck.adapters.isolation import solution_file_isolated
         from femcheck.contracts.solution import load_solution
 

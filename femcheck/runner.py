@@ -222,9 +222,10 @@ def solve_all(
     backend = open_backend(selection.workers, selection.scheduler, selection.jobs)
     slots = RunSlots(selection.jobs)
 
-    def isolated(name, spec, options, timeout, n_ranks):
+    def isolated(name, spec, options, timeout, n_ranks, problem=None):
         with slots.held(n_ranks):
-            return backend.solve(name, spec, options, timeout=timeout, n_ranks=n_ranks)
+            return backend.solve(name, spec, options, timeout=timeout, n_ranks=n_ranks,
+                                 problem=problem)
 
     def report(label: str, name: str, solution: Solution) -> None:
         cached = " (cached)" if solution.extra.get("cached") else ""
@@ -350,8 +351,9 @@ def _solve_fresh(name, problem, spec, miss: _Miss, selection, cache, isolated) -
     """The admitted Solution of one isolated solve, cached when it may be."""
     try:
         started = time.perf_counter()
+        # the child maps this Problem (the one the cache key was made of) from a file
         fresh = isolated(name, child_spec(spec), miss.options, timeout=selection.timeout,
-                         n_ranks=miss.n_ranks)
+                         n_ranks=miss.n_ranks, problem=problem)
         solution = admit(fresh, problem, name)
         solution.timings.setdefault("wall", time.perf_counter() - started)
         cache.put(miss.key, solution, problem)

@@ -1,13 +1,14 @@
 """``femcheck bench --scale``: cantilever3d from 1e4 to 1e6 dofs, per adapter and ranks.
 
 Each level runs as ``femcheck run`` runs it: the harness builds (and so validates) the
-Problem, then every adapter's isolated child rebuilds it from the spec without validating
-it again (``runner.child_spec``), under ``mpirun -n RANKS`` for MPI adapters, and solves
-with its iterative solver (CG + AMG) to the relative residual ``--rtol``. One table row
-per level × adapter: dofs, ranks, the child's wall time (start-up and imports included)
-and its phases, CG iterations, peak memory (summed over ranks) and per million dofs, and
-the strain energy's relative difference to the first adapter's. Measure on a quiet
-machine: nothing else running.
+Problem, then every adapter's isolated child maps it from the file the harness wrote
+(``contracts.problem_file``; not validated again, ``runner.child_spec``), under ``mpirun
+-n RANKS`` for MPI adapters, and solves with its iterative solver (CG + AMG) to the
+relative residual ``--rtol``. One table row per level × adapter: dofs, ranks, the child's
+wall time (start-up and imports included), its Problem's loading and its phases, CG
+iterations, peak memory (summed over ranks) and per million dofs, and the strain
+energy's relative difference to the first adapter's. Measure on a quiet machine:
+nothing else running.
 """
 
 from __future__ import annotations
@@ -45,7 +46,9 @@ def scale_row(n_dofs: int, solution, ranks: int) -> dict:
     timings = solution.timings
     memory = solution.peak_memory_mb
     row.update({"mesh path": solution.extra.get("mesh", ""),
-                "wall s": timings.get("wall", math.nan)})
+                "wall s": timings.get("wall", math.nan),
+                # the child's Problem: mapped from the harness's file, or rebuilt from the spec
+                "problem s": solution.extra.get("problem_seconds", math.nan)})
     row.update({f"{phase} s": timings.get(phase, math.nan) for phase in PHASES})
     row.update({"CG its": solution.solver.iterations, "peak MB": memory,
                 "MB per 1e6 dofs": memory / (n_dofs / 1e6) if memory else math.nan,
@@ -80,7 +83,7 @@ def measure_scale(adapters: list[str], ranks: int, max_dofs: float, rtol: float,
                 progress(f"{problem.n_dofs:,} dofs · {name} on {n_ranks} rank(s)")
                 solution = run_isolated(name, child_spec(spec),
                                         {"solver": "iterative", "rtol": rtol},
-                                        timeout=timeout, n_ranks=n_ranks)
+                                        timeout=timeout, n_ranks=n_ranks, problem=problem)
             row = scale_row(problem.n_dofs, solution, n_ranks)
             if solution.ok:
                 first_energy = solution.strain_energy if first_energy is None else first_energy
