@@ -302,7 +302,8 @@ def test_femcheck_dynamics_runs_a_case_file(tmp_path):
     assert len(table) == 1 + 2  # level 0: the oracle's self-check, scikit-fem
     junit = (report / "junit.xml").read_text()
     assert "failures=\"0\"" in junit and "beam/L0/skfem/mode 3" in junit
-    assert "loads vary in time" in (report / "index.md").read_text()
+    page = (report / "index.md").read_text()
+    assert "loads vary in time" in page and "Not available here (left out): skfem" not in page
     frequencies = (report / "frequencies.csv").read_text().splitlines()
     assert len(frequencies) == 1 + 2 * 3  # the oracle and scikit-fem, 3 modes
 

@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--modes must be at least 1, got {args.modes}")
     _check_case(args.case, levels[0], params)
     frameworks = _frameworks(args)
-    missing = sorted(set(FRAMEWORKS) - set(frameworks))
+    missing = _left_out(frameworks)
     matrices = pd.concat([matrix_comparison(scene.problem, scene.damping or (20.0, 0.35),
                                             frameworks[1:])
                           for scene in (factory() for factory in SCENES.values())])
@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
                                         values="difference", sort=False).reset_index()
     sections = [
         Section("", [Verdict(verdict, failed=bool(disagreements))]
-                + ([f"Not available here (left out): {', '.join(missing)}"] if missing else [])),
+                + missing),
         Section("Matrices against the oracle's (max-norm relative difference)", [matrix_table]),
         Section("Trajectories (implicit Euler, consistent mass; max over time)",
                 [trajectories.drop(columns=["probe_max", "energy_max"])]),
@@ -138,7 +138,7 @@ def run_case_file(args: argparse.Namespace) -> int:
     except CaseError as error:
         raise UsageError(str(error)) from None
     frameworks = _frameworks(args)
-    missing = sorted(set(FRAMEWORKS) - set(frameworks))
+    missing = _left_out(frameworks)
     matrices = pd.concat([matrix_comparison(_peak_problem(scene), scene.damping or (20.0, 0.35),
                                             frameworks[1:]).assign(case=scene.name)
                           for scene in scenes])
@@ -161,7 +161,7 @@ def run_case_file(args: argparse.Namespace) -> int:
                      f"{first.method}, {first.mass} mass, dt = {first.dt:g}, "
                      f"{first.n_steps} steps (t_end = {first.t_end:g}), damping "
                      f"{first.damping or 'none'}; {loads}."]
-                + ([f"Not available here (left out): {', '.join(missing)}"] if missing else [])),
+                + missing),
         Section("Matrices against the oracle's (max-norm relative difference; f at the "
                 "step of the largest load)",
                 [matrices.pivot_table(index=["case", "level", "framework"], columns="matrix",
@@ -195,6 +195,15 @@ def _frameworks(args: argparse.Namespace) -> tuple[str, ...]:
     available = available_frameworks()
     return tuple(name for name in available
                  if name == FRAMEWORKS[0] or chosen is None or name in chosen)
+
+
+def _left_out(frameworks: tuple[str, ...]) -> list[str]:
+    """The report's lines on the frameworks not run: not available here, or not chosen."""
+    available = available_frameworks()
+    absent = sorted(set(FRAMEWORKS) - set(available))
+    unchosen = sorted(set(available) - set(frameworks))
+    return ([f"Not available here (left out): {', '.join(absent)}"] if absent else []) + (
+        [f"Not chosen (--adapters): {', '.join(unchosen)}"] if unchosen else [])
 
 
 def _peak_problem(scene):
