@@ -220,10 +220,10 @@ def _check_node(node: ast.AST, text: str, constants: Mapping[str, float], time: 
             raise ExpressionError(text, token, f"{token} is not a number")
     elif isinstance(node, ast.Name):
         if node.id == TIME and TIME not in constants and not time:
-            raise ExpressionError(text, node.id, "'t' (time) is for dynamics only, and a case "
-                                  "file is a static problem without a [dynamics] table: its "
-                                  "values are then fields of x, y, z (docs/case-files.md, "
-                                  "'Time')")
+            raise ExpressionError(text, node.id, "'t' (time) is for dynamics only: a case file "
+                                  "is a static problem without a [dynamics] table, and with "
+                                  "one only its loads and prescribed values may use t "
+                                  "(docs/case-files.md, 'Time')")
         if (node.id not in COORDINATES and node.id not in constants and node.id not in CONSTANTS
                 and not (time and node.id == TIME)):
             known = sorted({*COORDINATES, *constants, *CONSTANTS, *((TIME,) if time else ())})

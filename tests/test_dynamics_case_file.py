@@ -242,7 +242,7 @@ def test_a_dynamics_case_solved_statically_names_the_key_using_t(tmp_path):
         cases.load_case(path)
     static = write_case(tmp_path, ["0", "q*t"])
     with pytest.raises(CaseError, match=r"tractions\[0\]\.value\[1\]: 't' \(time\) is for "
-                                        r"dynamics only, and a case file is a static problem"):
+                                        r"dynamics only: a case file is a static problem"):
         cases.load_case(static)
 
 
@@ -264,6 +264,15 @@ def test_a_bad_dynamics_table_names_its_key(tmp_path, dynamics, key, phrase):
     with pytest.raises(CaseError) as raised:
         load_dynamic_case(path)
     assert f"{key}:" in str(raised.value) and phrase in str(raised.value), str(raised.value)
+
+
+def test_t_outside_the_loads_of_a_dynamics_case_is_refused_naming_the_key(tmp_path):
+    """[exact] is a field of x, y, z even in a dynamics case file: t there is named."""
+    path = write_case(tmp_path, ["0", "q*sin(t)"], DYNAMICS,
+                      exact={"displacement": ["0", "t*x"]})
+    with pytest.raises(CaseError, match=r"exact\.displacement\[1\]: 't' \(time\) is for "
+                                        r"dynamics only: .*only its loads and prescribed values"):
+        load_dynamic_case(path)
 
 
 def test_a_constant_named_t_is_refused_where_t_is_time(tmp_path):
