@@ -13,7 +13,12 @@ import numpy as np
 
 from femcheck.oracle import ORACLE
 from femcheck.runner import CaseLevel, RunResult, file_name_safe
-from femcheck.strain_stress import field_arrays, paraview_tensor, strain_stress_fields
+from femcheck.strain_stress import (
+    ElementGeometry,
+    field_arrays,
+    paraview_tensor,
+    strain_stress_fields,
+)
 
 #: from this many nodes the NPZ and VTU files are stored, not deflated: zlib took 17 of the
 #: report's 23 s at 1e6 dofs (338k nodes) and shrinks these float fields ~4x
@@ -38,11 +43,13 @@ def write_nodal_level(run: CaseLevel, folder: Path) -> None:
         stem = f"{run.case}_L{run.level}"
         point_data, cell_data = {}, {}  # nodal averages of ε, σ; element values of σ
         oracle = run.solutions.get(ORACLE)
+        geometry = None  # the mesh's gradients and averaging weights, made once per level
         for name, solution in run.solutions.items():
             if not solution.ok or solution.displacement is None:
                 continue
+            geometry = geometry or ElementGeometry.of(mesh.points, mesh.cells)
             fields = strain_stress_fields(mesh.points, mesh.cells, solution.displacement,
-                                          run.problem.material)
+                                          run.problem.material, geometry)
             # a user's adapter is "module:Class": no ':' in a file name (Windows, zip, scp)
             write_npz(folder / file_name_safe(f"{stem}_{name}.npz"), compressed,
                       points=mesh.points, cells=mesh.cells, displacement=solution.displacement,
@@ -57,6 +64,9 @@ def write_nodal_level(run: CaseLevel, folder: Path) -> None:
             if oracle is not None and oracle.ok and name != ORACLE:
                 difference = solution.displacement - oracle.displacement
                 point_data[f"u_{name}_minus_{ORACLE}"] = _as_3d(difference)
+        # the VTU needs only its arrays: the last field's element tensors and the mesh's
+        # gradients go before meshio copies and encodes (~0.4 GB less peak at 1e6 dofs)
+        geometry = fields = None
         if not point_data or mesh.dim == 1:
             return
         cell_type = {2: "triangle", 3: "tetra"}[mesh.dim]
