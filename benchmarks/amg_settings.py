@@ -3,12 +3,14 @@
 Run (from the repository):
     .venv/bin/python benchmarks/amg_settings.py [--n0 10] [--level 1] [--variants a,b] [--repeats 1]
 
-One process builds cantilever3d once (default n0 = 10, level 1: 263,883 dofs; level 2:
+One process builds cantilever3d once (default n0 = 10, level 1: 133,623 dofs; level 2:
 1,013,643), assembles the eliminated system CG solves (``reference.solve.static_system``),
 then solves it with each variant of ``VARIANTS`` in turn (``repeats`` rounds, interleaved),
 to rtol 1e-8 as ``femcheck bench --scale`` does. "current" is the oracle's own
-``amg_hierarchy``; "block-gs" is pyamg's block Gauss-Seidel on the BSR levels (the oracle's
-smoother before RELAXATION_3D); a variant with a relaxation relaxes every level on CSR.
+``amg_hierarchy`` and ``v_cycle`` ("current-pyamg-cycle": pyamg's own cycle,
+``aspreconditioner``, on that hierarchy); "block-gs" is pyamg's block Gauss-Seidel on the
+BSR levels (the oracle's smoother before RELAXATION_3D); a variant with a relaxation
+relaxes every level on CSR; the others use pyamg's cycle.
 Printed per variant (medians): the BSR conversion, the hierarchy's setup (with the CSR
 levels and smoothers), the CG iterations' time, their sum (the oracle's solve phase less
 its residual check) and its CPU time (less disturbed by other processes on a shared
@@ -38,6 +40,7 @@ from femcheck.reference.linear_solvers import (  # noqa: E402
     AMG_SETTINGS_3D,
     amg_hierarchy,
     relative_residual,
+    v_cycle,
 )
 from femcheck.reference.solve import static_system  # noqa: E402
 
@@ -56,12 +59,14 @@ class Variant(NamedTuple):
     accelerator: str = "scipy-cg"
     relaxation: tuple | None = None
     single_precision: bool = False
+    oracle_cycle: bool = False  # reference.linear_solvers.v_cycle, not aspreconditioner
 
 
 #: name -> Variant (the earlier ones as tuples: matrix format, smoothed_aggregation_solver
 #: keywords, accelerator; they use pyamg's block Gauss-Seidel unless they say otherwise)
 VARIANTS = {
-    "current": Variant("oracle", {}),
+    "current": Variant("oracle", {}, oracle_cycle=True),
+    "current-pyamg-cycle": Variant("oracle", {}),
     "block-gs": Variant("bsr", dict(AMG_SETTINGS_3D)),
     "csr-point-gs": Variant("bsr", dict(AMG_SETTINGS_3D), "scipy-cg", (_POINT_GS, _POINT_GS)),
     "csr-gs-forward-backward": Variant("bsr", dict(AMG_SETTINGS_3D), "scipy-cg",
@@ -152,7 +157,8 @@ def solve_with(A: sp.csr_matrix, b: np.ndarray, B: np.ndarray, variant: str) -> 
     converted = time.perf_counter()
     hierarchy = build_hierarchy(M, near_null, chosen)
     built = time.perf_counter()
-    preconditioner = hierarchy.aspreconditioner(cycle="V")
+    preconditioner = (v_cycle(hierarchy) if chosen.oracle_cycle
+                      else hierarchy.aspreconditioner(cycle="V"))
     if chosen.single_precision:
         preconditioner = single_precision_preconditioner(hierarchy, A.shape[0], scale)
     iterations = 0

@@ -92,6 +92,32 @@ def amg_hierarchy(A: sp.spmatrix, near_nullspace: np.ndarray, blocksize: int = 1
     return hierarchy
 
 
+def v_cycle(hierarchy) -> spla.LinearOperator:
+    """One V-cycle of a pyamg hierarchy from a zero initial guess, as a preconditioner.
+
+    The cycle of pyamg's own (``hierarchy.aspreconditioner``), without its stopping test:
+    that runs pyamg's solve loop for one cycle, which forms the residual's norm before and
+    after it, two more matrix-vector products on the finest level for every application
+    (~20 % of a CG iteration at 1e5 dofs). Per level: pre-smooth, restrict the residual,
+    correct by the coarser level's cycle, post-smooth; the coarsest level solved directly.
+    """
+    levels = hierarchy.levels
+
+    def cycle(level: int, b: np.ndarray) -> np.ndarray:
+        if level == len(levels) - 1:
+            return hierarchy.coarse_solver(levels[level].A, b)
+        here = levels[level]
+        x = np.zeros_like(b)
+        here.presmoother(here.A, x, b)
+        x += here.P @ cycle(level + 1, here.R @ (b - here.A @ x))
+        here.postsmoother(here.A, x, b)
+        return x
+
+    finest = levels[0].A
+    return spla.LinearOperator(finest.shape, matvec=lambda b: cycle(0, np.ravel(b)),
+                               dtype=finest.dtype)
+
+
 def cg_amg_solve(A: sp.spmatrix, b: np.ndarray, near_nullspace: np.ndarray,
                  rtol: float = 1e-10, maxiter: int = 2000, blocksize: int = 1
                  ) -> tuple[np.ndarray, SolverInfo]:
@@ -103,7 +129,7 @@ def cg_amg_solve(A: sp.spmatrix, b: np.ndarray, near_nullspace: np.ndarray,
     """
     A = sp.csr_matrix(A)
     hierarchy = amg_hierarchy(A, near_nullspace, blocksize)
-    preconditioner = hierarchy.aspreconditioner(cycle="V")
+    preconditioner = v_cycle(hierarchy)
     iterations = 0
 
     def count(_):

@@ -17,7 +17,7 @@ from femcheck.contracts.rigid_modes import rigid_body_modes
 from femcheck.contracts.validation import constrained_dofs
 from femcheck.reference import external_force, solve, stiffness_matrix
 from femcheck.reference.constraints import elimination_system
-from femcheck.reference.linear_solvers import amg_hierarchy
+from femcheck.reference.linear_solvers import amg_hierarchy, v_cycle
 from femcheck.reference.samples import box_mesh
 
 
@@ -96,3 +96,28 @@ def test_2d_hierarchy_keeps_pyamg_defaults():
     hierarchy = amg_hierarchy(A, rigid_body_modes(mesh.points), blocksize=2)
     assert sp.isspmatrix_bsr(hierarchy.levels[0].A)
     assert hierarchy.levels[0].presmoother.__name__ == "block_gauss_seidel"
+
+
+@pytest.mark.parametrize("levels", ["several", "one"])
+def test_v_cycle_is_pyamgs_cycle_without_its_residual_norms(levels):
+    """v_cycle applies the cycle of pyamg's aspreconditioner (same operations in the same
+    order: equal to round-off, 1e-14), without the residual norms around it; also for a
+    hierarchy of one level (its coarse solve alone, on a 4×4×4 box)."""
+    import pyamg
+
+    if levels == "several":
+        problem = clamped_block()
+    else:
+        problem = Problem("box", 0, box_mesh(3, 3, 3), Material(E=1.0, nu=0.3),
+                          dirichlet=(Dirichlet("left", (0, 1, 2)),))
+    dofs, values = constrained_dofs(problem)
+    A, _ = elimination_system(stiffness_matrix(problem), external_force(problem), dofs, values)
+    modes = rigid_body_modes(problem.mesh.points)
+    hierarchy = (amg_hierarchy(A, modes, blocksize=3) if levels == "several" else
+                 pyamg.smoothed_aggregation_solver(A, B=modes, max_coarse=A.shape[0]))
+    assert (len(hierarchy.levels) > 2) if levels == "several" else len(hierarchy.levels) == 1
+    r = np.random.default_rng(3).standard_normal(A.shape[0])
+    expected = hierarchy.aspreconditioner(cycle="V") @ r
+    obtained = v_cycle(hierarchy) @ r
+    assert np.linalg.norm(obtained - expected) <= 1e-14 * np.linalg.norm(expected)
+    assert not np.allclose(obtained, r)  # it does something: not the identity
