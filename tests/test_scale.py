@@ -158,3 +158,26 @@ def test_amg_without_rigid_body_modes_needs_many_more_iterations():
                                  rtol=RTOL, blocksize=3)
     _, without = cg_amg_solve(A, b, translations, rtol=RTOL, blocksize=3)
     assert with_modes.iterations <= MAX_ITERATIONS < without.iterations
+
+
+@pytest.mark.fenicsx
+def test_a_level_smoother_option_reaches_gamg_and_is_dropped_afterwards():
+    """GAMG builds its levels in the KSP's set-up and reads ``mg_levels_*`` there: options
+    dropped before the set-up (as they were) changed nothing, silently."""
+    from petsc4py import PETSc
+
+    from femcheck.adapters.fenicsx.adapter import KSP_PREFIX
+
+    problem = cases.build("cantilever3d", 2)  # 9963 dofs
+    adapter = get_adapter("fenicsx")
+    iterations = {}
+    for smoothing_steps in (None, 1):  # PETSc's Chebyshev default is 2 steps per level
+        extra = {} if smoothing_steps is None else {"mg_levels_ksp_max_it": smoothing_steps}
+        solution = adapter.solve(problem, {"solver": "cg+gamg", "rtol": RTOL,
+                                           "petsc_options": extra})
+        assert solution.ok and solution.solver.converged
+        iterations[smoothing_steps] = solution.solver.iterations
+        assert solution.extra["ksp_setup_seconds"] > 0
+    # half the smoothing: more CG iterations (measured 31 → 49 serially; before the fix 31 → 31)
+    assert iterations[1] > 1.2 * iterations[None], iterations
+    assert not PETSc.Options().hasName(KSP_PREFIX + "mg_levels_ksp_max_it")

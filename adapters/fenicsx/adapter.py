@@ -250,7 +250,9 @@ class FenicsxRun:
             ksp.setType("preonly")
             ksp.getPC().setType("lu")
             ksp.getPC().setFactorSolverType("mumps" if solver == "mumps" else "petsc")
-        set_prefixed_options(ksp, settings)
+        started = time.perf_counter()
+        set_prefixed_options(ksp, settings)  # and the set-up: the AMG hierarchy, or LU
+        self.ksp_setup_seconds = self.comm.allreduce(time.perf_counter() - started, op=_mpi_max())
         self.uh = dolfinx.fem.Function(self.V)
         u_vec = compat.petsc_vector(self.uh)
         ksp.solve(self.b, u_vec)
@@ -312,7 +314,8 @@ class FenicsxRun:
             status="ok" if info.converged else "failed", reason=self.failure,
             strain_energy=float(strain_energy), external_work=float(external_work),
             solver=info, n_dofs=self.problem.n_dofs, n_ranks=self.comm.size,
-            versions=compat.versions(), extra={"mesh": self.source.kind},
+            versions=compat.versions(), extra={"mesh": self.source.kind,
+                                               "ksp_setup_seconds": self.ksp_setup_seconds},
         )
         if isinstance(self.source, NativeBox):  # probes located by their points, natively
             owned_u = self.uh.x.array[: n_owned * dim].reshape(-1, dim)
@@ -446,16 +449,24 @@ def gamg_options() -> dict:
 
 
 def set_prefixed_options(ksp, settings: dict) -> None:
-    """Apply PETSc options to ``ksp`` only (under its own prefix), then drop them again."""
+    """Apply PETSc options to ``ksp`` only (under its own prefix), set it up, then drop them.
+
+    The set-up is inside: a multigrid preconditioner creates its levels there and reads
+    their options (``mg_levels_*``, ``mg_coarse_*``) only then, so options dropped before
+    it were silently ignored.
+    """
     from petsc4py import PETSc
 
     database = PETSc.Options()
     ksp.setOptionsPrefix(KSP_PREFIX)
     for key, value in settings.items():
         database[KSP_PREFIX + key.lstrip("-")] = value
-    ksp.setFromOptions()
-    for key in settings:
-        database.delValue(KSP_PREFIX + key.lstrip("-"))
+    try:
+        ksp.setFromOptions()
+        ksp.setUp()
+    finally:
+        for key in settings:
+            database.delValue(KSP_PREFIX + key.lstrip("-"))
 
 
 def converged_reason_name(reason: int) -> str:
