@@ -334,6 +334,17 @@ def test_femcheck_run_of_a_load_of_t_is_a_usage_error_naming_the_key(tmp_path, c
     assert "tractions[0].value[1]: uses t (time)" in capsys.readouterr().err
 
 
+def test_an_unstable_step_is_a_usage_error_naming_dt(tmp_path, capsys):
+    """Explicit Euler without damping amplifies every mode (|1 + ihω| > 1): a step this
+    large overflows, and the command says which key, not a traceback."""
+    path = write_case(tmp_path, ["0", "-q*sin(w*t)"],
+                      {"dt": 0.5, "steps": 3000, "method": "explicit_euler"})
+    status = main(["dynamics", "--case-file", str(path), "--adapters", "skfem",
+                   "--report-dir", str(tmp_path / "r")])
+    error = capsys.readouterr().err
+    assert status == 2 and "dynamics.dt" in error and "unstable" in error, error
+
+
 def test_femcheck_dynamics_refuses_a_case_file_without_dynamics(tmp_path, capsys):
     path = write_case(tmp_path, ["0", "-0.1"])
     status = main(["dynamics", "--case-file", str(path), "--report-dir", str(tmp_path / "r")])

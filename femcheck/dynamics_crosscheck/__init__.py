@@ -142,7 +142,10 @@ def run_case_file(args: argparse.Namespace) -> int:
     matrices = pd.concat([matrix_comparison(_peak_problem(scene), scene.damping or (20.0, 0.35),
                                             frameworks[1:]).assign(case=scene.name)
                           for scene in scenes])
-    trajectories = trajectory_comparison(tuple(scenes), frameworks)
+    try:
+        trajectories = trajectory_comparison(tuple(scenes), frameworks)
+    except FloatingPointError as error:  # the oracle's own integration diverged: the input
+        raise UsageError(f"{path}: dynamics.dt: {error}") from None
     if args.modes < 1:
         raise UsageError(f"--modes must be at least 1, got {args.modes}")
     frequencies_ = frequency_table(levels, frameworks, args.modes, case="mesh_file",
