@@ -153,11 +153,18 @@ def test_an_expression_of_t_follows_the_schedule_path_to_round_off(tmp_path):
         assert off["probe_difference"] > 1e-3, (wrong, off)
 
 
-def test_every_framework_gets_the_same_nodal_load_per_step(tmp_path):
+@pytest.mark.parametrize("method, mass, steps", [
+    ("implicit_euler", "consistent", 100),
+    # explicit Euler amplifies round-off by |1 + ihω_max| per step (undamped): 40 steps
+    ("explicit_euler", "lumped", 40),
+])
+def test_every_framework_gets_the_same_nodal_load_per_step(tmp_path, method, mass, steps):
     """The crosscheck's framework path (each framework's own load assembly of the fields
     in the SVD basis, ``load_basis``) on a travelling load (rank 2 in time): the oracle's
     matrices through it equal the oracle's own simulate, and scikit-fem agrees."""
-    path = write_case(tmp_path, ["0", "-q*sin(x - 4*t)"], {**DYNAMICS, "steps": 100})
+    path = write_case(tmp_path, ["0", "-q*sin(x - 4*t)"],
+                      {**DYNAMICS, "steps": steps, "method": method, "mass": mass,
+                       "dt": 0.002 if method == "explicit_euler" else DYNAMICS["dt"]})
     scene = case_file_scene(path)
     assert scene.loads_in_time.rank == 2  # sin(x − 4t) = sin x cos 4t − cos x sin 4t
     table = trajectory_comparison((scene,), ("reference", "skfem"))
@@ -221,6 +228,9 @@ def test_prescribed_motion_of_t_is_imposed_at_every_step(tmp_path):
     with pytest.raises(ValueError, match="implicit_euler"):
         simulate(case.problem, t_end=case.t_end, dt=case.dt, loads_at=case.problem_at,
                  method="explicit_euler")
+    # the frameworks get the same prescribed values per step: scikit-fem agrees
+    table = trajectory_comparison((case_file_scene(path),), ("reference", "skfem"))
+    assert table["agrees"].all(), table
 
 
 def test_a_dynamics_case_solved_statically_names_the_key_using_t(tmp_path):
@@ -232,7 +242,7 @@ def test_a_dynamics_case_solved_statically_names_the_key_using_t(tmp_path):
         cases.load_case(path)
     static = write_case(tmp_path, ["0", "q*t"])
     with pytest.raises(CaseError, match=r"tractions\[0\]\.value\[1\]: 't' \(time\) is for "
-                                        r"dynamics only, and a case file is a static problem"):
+                                        r"dynamics only: a case file is a static problem"):
         cases.load_case(static)
 
 
@@ -254,6 +264,15 @@ def test_a_bad_dynamics_table_names_its_key(tmp_path, dynamics, key, phrase):
     with pytest.raises(CaseError) as raised:
         load_dynamic_case(path)
     assert f"{key}:" in str(raised.value) and phrase in str(raised.value), str(raised.value)
+
+
+def test_t_outside_the_loads_of_a_dynamics_case_is_refused_naming_the_key(tmp_path):
+    """[exact] is a field of x, y, z even in a dynamics case file: t there is named."""
+    path = write_case(tmp_path, ["0", "q*sin(t)"], DYNAMICS,
+                      exact={"displacement": ["0", "t*x"]})
+    with pytest.raises(CaseError, match=r"exact\.displacement\[1\]: 't' \(time\) is for "
+                                        r"dynamics only: .*only its loads and prescribed values"):
+        load_dynamic_case(path)
 
 
 def test_a_constant_named_t_is_refused_where_t_is_time(tmp_path):
@@ -292,7 +311,8 @@ def test_femcheck_dynamics_runs_a_case_file(tmp_path):
     assert len(table) == 1 + 2  # level 0: the oracle's self-check, scikit-fem
     junit = (report / "junit.xml").read_text()
     assert "failures=\"0\"" in junit and "beam/L0/skfem/mode 3" in junit
-    assert "loads vary in time" in (report / "index.md").read_text()
+    page = (report / "index.md").read_text()
+    assert "loads vary in time" in page and "Not available here (left out): skfem" not in page
     frequencies = (report / "frequencies.csv").read_text().splitlines()
     assert len(frequencies) == 1 + 2 * 3  # the oracle and scikit-fem, 3 modes
 
@@ -305,6 +325,24 @@ def test_femcheck_dynamics_case_file_usage_errors(tmp_path, capsys, arguments, p
     status = main(["dynamics", "--case-file", str(EXAMPLE), *arguments,
                    "--report-dir", str(tmp_path / "r")])
     assert status == 2 and phrase in capsys.readouterr().err
+
+
+def test_femcheck_run_of_a_load_of_t_is_a_usage_error_naming_the_key(tmp_path, capsys):
+    status = main(["run", "--case-file", str(EXAMPLE), "--adapters", "reference",
+                   "--report-dir", str(tmp_path / "r"), "--no-cache", "--quiet"])
+    assert status == 2
+    assert "tractions[0].value[1]: uses t (time)" in capsys.readouterr().err
+
+
+def test_an_unstable_step_is_a_usage_error_naming_dt(tmp_path, capsys):
+    """Explicit Euler without damping amplifies every mode (|1 + ihω| > 1): a step this
+    large overflows, and the command says which key, not a traceback."""
+    path = write_case(tmp_path, ["0", "-q*sin(w*t)"],
+                      {"dt": 0.5, "steps": 3000, "method": "explicit_euler"})
+    status = main(["dynamics", "--case-file", str(path), "--adapters", "skfem",
+                   "--report-dir", str(tmp_path / "r")])
+    error = capsys.readouterr().err
+    assert status == 2 and "dynamics.dt" in error and "unstable" in error, error
 
 
 def test_femcheck_dynamics_refuses_a_case_file_without_dynamics(tmp_path, capsys):
