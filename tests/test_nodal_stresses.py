@@ -71,6 +71,9 @@ def test_the_vtu_carries_paraview_tensors_point_and_cell_wise(nodal):
     np.testing.assert_array_equal(mesh.point_data["von_mises_skfem"], data["nodal_von_mises"])
     np.testing.assert_array_equal(mesh.cell_data["von_mises_reference"][0],
                                   np.load(nodal / "square_L1_reference.npz")["element_von_mises"])
+    # the connectivity is written as Int32 (VTK's id type), the same node numbers
+    assert 'type="Int32" Name="connectivity"' in (nodal / "square_L1.vtu").read_text()
+    np.testing.assert_array_equal(mesh.cells_dict["triangle"], data["cells"])
 
 
 def test_a_large_mesh_is_written_stored_with_the_same_arrays(nodal, tmp_path, monkeypatch):
