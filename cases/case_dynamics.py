@@ -20,6 +20,7 @@ from femcheck.cases.case_fields import FieldError, vector_field
 from femcheck.cases.expressions import parse_expression
 from femcheck.cases.mesh_file import (
     CaseFileError,
+    dirichlet_rates_at,
     expression_constants,
     family_levels,
     loads_at,
@@ -63,6 +64,13 @@ class DynamicCase:
     def probe_dof(self) -> int:
         probe = self.problem.probes[self.probe]
         return probe.node * self.problem.dim + probe.component
+
+    def rates_at(self, t: float, order: int) -> Problem:
+        """The Problem whose Dirichlet values are the ``order``-th time derivative of its
+        prescribed values at t (velocity 1, acceleration 2): Baumgarte's constraint of
+        explicit Euler follows a prescribed motion with them."""
+        return replace(self.problem, dirichlet=dirichlet_rates_at(
+            self._description, self.problem.mesh, self.path, float(t), order))
 
     def problem_at(self, t: float) -> Problem:
         """The Problem with its loads and Dirichlet values at time t."""

@@ -59,11 +59,14 @@ def _parsed(text: str, constants: tuple[tuple[str, float], ...], time: bool) -> 
 
 
 def scalar_field(value: float | str, points: np.ndarray, constants: Mapping[str, float],
-                 key: str, time: float | None = None) -> np.ndarray:
-    """A number or an expression at every point (at ``time``): (n,), finite, else FieldError."""
+                 key: str, time: float | None = None, order: int = 0) -> np.ndarray:
+    """A number or an expression at every point (at ``time``; its ``order``-th time
+    derivative): (n,), finite, else FieldError."""
     if not isinstance(value, str):
-        return np.full(len(points), float(value))
+        return np.full(len(points), float(value) if order == 0 else 0.0)
     parsed = expression(value, constants, key, time is not None)
+    if order:
+        parsed = parsed.time_derivative(order)
     try:
         values = parsed.values(points, time)
     except ExpressionError as error:
@@ -77,9 +80,9 @@ def scalar_field(value: float | str, points: np.ndarray, constants: Mapping[str,
 
 
 def vector_field(values: list[Any], points: np.ndarray, constants: Mapping[str, float],
-                 key: str, time: float | None = None) -> np.ndarray:
+                 key: str, time: float | None = None, order: int = 0) -> np.ndarray:
     """One number or expression per component at every point: (n, len(values))."""
-    return np.column_stack([scalar_field(value, points, constants, f"{key}[{k}]", time)
+    return np.column_stack([scalar_field(value, points, constants, f"{key}[{k}]", time, order)
                             for k, value in enumerate(values)])
 
 

@@ -13,6 +13,9 @@ elsewhere it is refused with its own reason, naming the token (``TIME``).
 ``Expression.values(points)`` evaluates on (n, dim) coordinates; ``Expression.gradient``
 evaluates the exact derivative by forward-mode differentiation (a value and its gradient
 carried through every operation), so an exact solution needs no hand-written gradient.
+``Expression.time_derivative()`` is ∂/∂t as a new expression (the tree differentiated by
+the chain rule): a prescribed motion's velocity and acceleration, which Baumgarte's
+constraint of the explicit integrators needs.
 """
 
 from __future__ import annotations
@@ -156,6 +159,13 @@ class Expression:
         return any(isinstance(node, ast.Name) and node.id in COORDINATES
                    for node in ast.walk(self.tree))
 
+    def time_derivative(self, order: int = 1) -> Expression:
+        """∂^order/∂t^order of this expression, exact (symbolic chain rule on the tree)."""
+        tree = self.tree
+        for _ in range(order):
+            tree = _d_dt(tree) if self.uses_time else ast.Constant(0.0)
+        return Expression(f"d^{order}/dt^{order}({self.text})", self.constants, tree)
+
     @property
     def uses_time(self) -> bool:
         """Whether ``t`` is time here (not a constant of that name)."""
@@ -192,6 +202,72 @@ class Expression:
                            self._evaluate(node.right, points, dim, t), n, dim or 0)
         function, _ = FUNCTIONS[node.func.id]
         return function(*(self._evaluate(arg, points, dim, t) for arg in node.args))
+
+
+def _num(value: float) -> ast.expr:
+    return ast.Constant(float(value))
+
+
+def _op(op: ast.operator, a: ast.expr, b: ast.expr) -> ast.expr:
+    return ast.BinOp(a, op, b)
+
+
+def _call(name: str, *args: ast.expr) -> ast.expr:
+    return ast.Call(ast.Name(name, ast.Load()), list(args), [])
+
+
+def _d_dt(node: ast.expr) -> ast.expr:
+    """∂node/∂t (t the name ``TIME``; every other name a constant or a coordinate)."""
+    if isinstance(node, ast.Constant):
+        return _num(0.0)
+    if isinstance(node, ast.Name):
+        return _num(1.0 if node.id == TIME else 0.0)
+    if isinstance(node, ast.UnaryOp):
+        inner = _d_dt(node.operand)
+        return ast.UnaryOp(ast.USub(), inner) if isinstance(node.op, ast.USub) else inner
+    if isinstance(node, ast.BinOp):
+        u, v, du, dv = node.left, node.right, _d_dt(node.left), _d_dt(node.right)
+        if isinstance(node.op, (ast.Add, ast.Sub)):
+            return _op(node.op, du, dv)
+        if isinstance(node.op, ast.Mult):
+            return _op(ast.Add(), _op(ast.Mult(), du, v), _op(ast.Mult(), u, dv))
+        if isinstance(node.op, ast.Div):
+            return _op(ast.Sub(), _op(ast.Div(), du, v),
+                       _op(ast.Div(), _op(ast.Mult(), u, dv), _op(ast.Pow(), v, _num(2.0))))
+        # u**v = exp(v log u): d = u**v (v' log u + v u'/u); with v constant, v u**(v−1) u'
+        constant_exponent = not any(isinstance(n, ast.Name) and n.id == TIME
+                                    for n in ast.walk(v))
+        if constant_exponent:
+            return _op(ast.Mult(), _op(ast.Mult(), v, _op(ast.Pow(), u, _op(ast.Sub(), v,
+                                                                               _num(1.0)))), du)
+        return _op(ast.Mult(), node, _op(ast.Add(), _op(ast.Mult(), dv, _call("log", u)),
+                                         _op(ast.Div(), _op(ast.Mult(), v, du), u)))
+    name, args = node.func.id, node.args
+    if name == "atan2":  # atan2(y, x): (x y' − y x') / (x² + y²)
+        y, x = args
+        return _op(ast.Div(), _op(ast.Sub(), _op(ast.Mult(), x, _d_dt(y)),
+                                  _op(ast.Mult(), y, _d_dt(x))),
+                   _op(ast.Add(), _op(ast.Pow(), x, _num(2.0)), _op(ast.Pow(), y, _num(2.0))))
+    u = args[0]
+    outer = {  # f'(u) of each function of one argument
+        "sin": lambda: _call("cos", u),
+        "cos": lambda: ast.UnaryOp(ast.USub(), _call("sin", u)),
+        "tan": lambda: _op(ast.Div(), _num(1.0), _op(ast.Pow(), _call("cos", u), _num(2.0))),
+        "exp": lambda: _call("exp", u),
+        "log": lambda: _op(ast.Div(), _num(1.0), u),
+        "sqrt": lambda: _op(ast.Div(), _num(0.5), _call("sqrt", u)),
+        "abs": lambda: _op(ast.Div(), _call("abs", u), u),
+        "sinh": lambda: _call("cosh", u),
+        "cosh": lambda: _call("sinh", u),
+        "tanh": lambda: _op(ast.Sub(), _num(1.0), _op(ast.Pow(), _call("tanh", u), _num(2.0))),
+        "asin": lambda: _op(ast.Div(), _num(1.0), _call("sqrt", _op(
+            ast.Sub(), _num(1.0), _op(ast.Pow(), u, _num(2.0))))),
+        "acos": lambda: ast.UnaryOp(ast.USub(), _op(ast.Div(), _num(1.0), _call("sqrt", _op(
+            ast.Sub(), _num(1.0), _op(ast.Pow(), u, _num(2.0)))))),
+        "atan": lambda: _op(ast.Div(), _num(1.0), _op(ast.Add(), _num(1.0),
+                                                      _op(ast.Pow(), u, _num(2.0)))),
+    }[name]
+    return _op(ast.Mult(), outer(), _d_dt(u))
 
 
 def parse_expression(text: str, constants: Mapping[str, float] | None = None, *,

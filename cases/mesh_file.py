@@ -574,6 +574,7 @@ class _Values:
     constants: dict
     time: float | None = None
     dynamic: bool = False
+    order: int = 0  # the values' time derivative (a prescribed velocity, acceleration)
 
 
 def _field_error(path: Path, error: FieldError, values: _Values) -> CaseFileError:
@@ -609,7 +610,7 @@ def _field(make, value, mesh: Mesh, values: _Values, path: Path, where: str) -> 
     """``make(value, mesh.points, constants, where, time)``, its FieldError as a
     CaseFileError."""
     try:
-        return make(value, mesh.points, values.constants, where, values.time)
+        return make(value, mesh.points, values.constants, where, values.time, values.order)
     except FieldError as error:
         raise _field_error(path, error, values) from None
 
@@ -789,6 +790,15 @@ def loads_at(description: dict, mesh: Mesh, path: Path, time: float | None) -> d
         "body_forces": ((_body_force(description, mesh, values, path),)
                         if "body_force" in description else ()),
     }
+
+
+def dirichlet_rates_at(description: dict, mesh: Mesh, path: Path, time: float,
+                       order: int) -> tuple[Dirichlet, ...]:
+    """The Dirichlet conditions with their values' ``order``-th time derivative at ``time``
+    (exact: ``Expression.time_derivative``)."""
+    values = _Values(expression_constants(description), time, True, order)
+    return tuple(_dirichlet(item, mesh, path, k, values)
+                 for k, item in enumerate(description.get("dirichlet", [])))
 
 
 def load_case(path: str | Path, level: int = 0) -> Problem:

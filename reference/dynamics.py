@@ -15,9 +15,10 @@ C = λ_c J^λ + μ_c J^μ the Kelvin–Voigt damping matrix (``damping_matrix``)
 The load f_ext(t) (``ExternalLoad``) is either a fixed field times a schedule, s(t) f, or a
 load field of x and t: the Problem at each time (``loads_at(t)``, e.g. a case file's
 expressions of t evaluated at the nodes), its P1 nodal fields integrated like a static
-load (``reference.loads``) and its Dirichlet values prescribed at that time; prescribed
-values that move need implicit Euler (elimination), Baumgarte's constraint would also
-need their time derivatives.
+load (``reference.loads``) and its Dirichlet values prescribed at that time. Implicit
+Euler imposes moving prescribed values by elimination; Baumgarte's constraint (explicit
+Euler, "ivp") follows them with their velocity and acceleration (``rates_at``):
+(Aᵀü − ū'') + 2α(Aᵀu̇ − ū') + α²(Aᵀu − ū) = 0.
 
 Energy bookkeeping (``Trajectory``): kinetic T = ½vᵀMv, strain U = ½uᵀKu, viscous
 dissipation D = ∫vᵀCv dt, external work W = ∫f_ext(t)ᵀv dt, constraint (reaction) work
@@ -49,6 +50,8 @@ METHODS = ("implicit_euler", "explicit_euler", "ivp")
 LoadSchedule = Callable[[float], float]
 #: the Problem at a time: its nodal loads and Dirichlet values at t (mesh and material fixed)
 LoadsAt = Callable[[float], Problem]
+#: the Problem whose Dirichlet values are the order-th time derivative (1, 2) of ū at t
+RatesAt = Callable[[float, int], Problem]
 
 
 class ExternalLoad:
@@ -61,12 +64,13 @@ class ExternalLoad:
 
     def __init__(self, system: DynamicSystem, schedule: LoadSchedule | None = None,
                  vector: Callable[[float], np.ndarray] | None = None,
-                 prescribed: Callable[[float], np.ndarray] | None = None):
+                 prescribed: Callable[[float], np.ndarray] | None = None,
+                 rates: Callable[[float], tuple[np.ndarray, np.ndarray]] | None = None):
         if schedule is not None and vector is not None:
             raise ValueError("give a load schedule (times the fixed f) or a load vector of "
                              "t, not both")
         self.system, self.schedule = system, schedule or _constant
-        self._vector, self._prescribed = vector, prescribed
+        self._vector, self._prescribed, self._rates = vector, prescribed, rates
         self._last: dict[str, tuple[float, np.ndarray]] = {}
 
     @property
@@ -103,18 +107,30 @@ class ExternalLoad:
             return self.system.prescribed
         return self._at("prescribed values", self._prescribed, t, self.system.constrained.size)
 
+    def rates(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """(ū'(t), ū''(t)) at the constrained dofs, or None for fixed ū."""
+        if self._rates is None:
+            return None
+        size = self.system.constrained.size
+        return (self._at("prescribed velocity", lambda t: self._rates(t)[0], t, size),
+                self._at("prescribed acceleration", lambda t: self._rates(t)[1], t, size))
+
     def check_fixed_prescribed(self, t: float, method: str) -> None:
-        """Baumgarte's constraint (explicit Euler, "ivp") holds fixed ū only."""
-        if self._prescribed is not None and not np.array_equal(self.prescribed(t),
-                                                               self.system.prescribed):
-            raise ValueError(f"{method}: the Dirichlet values change with time (at t = {t:g}); "
-                             "prescribed motion needs implicit_euler (constraints by "
-                             "elimination), Baumgarte's constraint would need ū'(t) and ū''(t)")
+        """Baumgarte's constraint (explicit Euler, "ivp") follows a moving ū only with its
+        rates ū', ū''."""
+        if (self._prescribed is not None and self._rates is None
+                and not np.array_equal(self.prescribed(t), self.system.prescribed)):
+            raise ValueError(f"{method}: the Dirichlet values change with time (at t = {t:g}) "
+                             "and their velocity and acceleration are not given: prescribed "
+                             "motion needs implicit_euler (constraints by elimination) or "
+                             "rates_at (Baumgarte's constraint follows ū with ū' and ū'')")
 
 
-def problem_loads(system: DynamicSystem, loads_at: LoadsAt) -> ExternalLoad:
+def problem_loads(system: DynamicSystem, loads_at: LoadsAt,
+                  rates_at: RatesAt | None = None) -> ExternalLoad:
     """The ExternalLoad of a Problem given at each time: f_ext(t) the oracle's integral of
-    its nodal loads (``reference.loads``), ū(t) its Dirichlet values, one build per time."""
+    its nodal loads (``reference.loads``), ū(t) its Dirichlet values, one build per time;
+    with ``rates_at``, ū'(t) and ū''(t) from the Dirichlet values of its Problems."""
     last: dict[float, Problem] = {}
 
     def at(t: float) -> Problem:
@@ -130,7 +146,11 @@ def problem_loads(system: DynamicSystem, loads_at: LoadsAt) -> ExternalLoad:
                              "Dirichlet values may change with time")
         return values
 
-    return ExternalLoad(system, vector=lambda t: external_force(at(t)), prescribed=prescribed)
+    def rates(t: float) -> tuple[np.ndarray, np.ndarray]:
+        return tuple(constrained_dofs(rates_at(t, order))[1] for order in (1, 2))
+
+    return ExternalLoad(system, vector=lambda t: external_force(at(t)), prescribed=prescribed,
+                        rates=None if rates_at is None else rates)
 
 
 def damping_matrix(problem: Problem, c: float, nu_vis: float) -> sp.csr_matrix:
@@ -180,7 +200,13 @@ class BaumgarteAcceleration:
         s, n = self.system, self.system.n_dofs
         forces = -(s.K @ u) - s.damping_force(v) + self.load(t)
         fixed = s.constrained
-        drift = 2 * self.alpha * v[fixed] + self.alpha**2 * (u[fixed] - s.prescribed)
+        rates = self.load.rates(t)
+        if rates is None:
+            drift = 2 * self.alpha * v[fixed] + self.alpha**2 * (u[fixed] - s.prescribed)
+        else:  # a prescribed motion: (Aᵀü − ū'') + 2α(Aᵀu̇ − ū') + α²(Aᵀu − ū) = 0
+            velocity, acceleration = rates
+            drift = (2 * self.alpha * (v[fixed] - velocity)
+                     + self.alpha**2 * (u[fixed] - self.load.prescribed(t)) - acceleration)
         x = self._lu.solve(np.concatenate([forces, self.scale * drift]))
         reactions = np.zeros(n)
         reactions[s.constrained] = self.scale * x[n:]
@@ -286,13 +312,16 @@ def simulate(problem: Problem, *, t_end: float, dt: float, method: Method = "imp
              load_schedule: LoadSchedule | None = None, u0: np.ndarray | None = None,
              v0: np.ndarray | None = None, alpha: float = 10.0, record: str = "probes",
              record_every: int = 1, rtol: float = 1e-8, atol: float = 1e-12,
-             ivp_method: str = "DOP853", loads_at: LoadsAt | None = None) -> Trajectory:
+             ivp_method: str = "DOP853", loads_at: LoadsAt | None = None,
+             rates_at: RatesAt | None = None) -> Trajectory:
     """Integrate the Problem's motion from (u0, v0) (default: at rest, undeformed) to t_end.
 
     dt: the Euler step, or the sampling interval of "ivp" (whose own steps are adaptive,
         to ``rtol``/``atol`` with ``ivp_method``). load_schedule(t) scales f_ext (default 1).
     loads_at: instead of a schedule, the Problem at each time t (its loads and Dirichlet
         values at t, the same mesh, material and constrained dofs): a load field of x and t.
+    rates_at: with loads_at, the Problem whose Dirichlet values are ū's time derivative of
+        order 1 or 2 at t, which "explicit_euler" and "ivp" need when ū moves.
     damping: (c, ν_vis) for Kelvin–Voigt C, or None. alpha: Baumgarte's α (1/time) for
         "ivp" and "explicit_euler". record: "probes" or "all" (the full displacement
         history); every ``record_every``-th step is kept (energies accumulate every step).
@@ -313,7 +342,7 @@ def simulate(problem: Problem, *, t_end: float, dt: float, method: Method = "imp
     if loads_at is not None and load_schedule is not None:
         raise ValueError("give load_schedule (times the fixed f) or loads_at, not both")
     system = dynamic_system(problem, mass, damping)
-    load = (problem_loads(system, loads_at) if loads_at is not None
+    load = (problem_loads(system, loads_at, rates_at) if loads_at is not None
             else ExternalLoad(system, load_schedule))
     u = _initial(u0, problem, "u0")
     v = _initial(v0, problem, "v0")
@@ -336,15 +365,19 @@ def simulate_system(system: DynamicSystem, *, n_steps: int, dt: float,
                     probe_dofs: dict[str, int], load_schedule: LoadSchedule | None = None,
                     alpha: float = 10.0, mass: str = "consistent", info: dict | None = None,
                     load: Callable[[float], np.ndarray] | None = None,
-                    prescribed: Callable[[float], np.ndarray] | None = None) -> Trajectory:
+                    prescribed: Callable[[float], np.ndarray] | None = None,
+                    prescribed_rates: Callable[[float], tuple[np.ndarray, np.ndarray]] | None
+                    = None) -> Trajectory:
     """``simulate``'s Euler schemes on an assembled DynamicSystem (e.g. a framework's own
     M, K, C), every step recorded: the same loop and energy account as ``simulate``.
 
     load(t), prescribed(t): f_ext (n_dofs,) and ū at the constrained dofs at each time, in
-    place of the schedule of the system's f (a load field of x and t)."""
+    place of the schedule of the system's f (a load field of x and t); prescribed_rates(t):
+    (ū', ū'') for explicit Euler's constraint of a moving ū."""
     if method not in ("implicit_euler", "explicit_euler"):
         raise ValueError(f"method must be 'implicit_euler' or 'explicit_euler', got {method!r}")
-    external = ExternalLoad(system, load_schedule if load is None else None, load, prescribed)
+    external = ExternalLoad(system, load_schedule if load is None else None, load, prescribed,
+                            prescribed_rates)
     recorder = _Recorder(system, "probes", probe_dofs, external)
     _integrate_euler(system, recorder, np.array(u0, dtype=float), np.array(v0, dtype=float),
                      n_steps, dt, method, alpha, external, 1)

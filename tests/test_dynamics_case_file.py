@@ -225,12 +225,66 @@ def test_prescribed_motion_of_t_is_imposed_at_every_step(tmp_path):
     np.testing.assert_allclose(motion.displacement[:, right, 0], expected[:, None] + 0 * right,
                                rtol=0, atol=1e-18)  # set by elimination: no arithmetic
     assert motion.constraint_violation.max() <= 1e-18
+    # without the motion's velocity and acceleration, Baumgarte's constraint cannot follow
     with pytest.raises(ValueError, match="implicit_euler"):
         simulate(case.problem, t_end=case.t_end, dt=case.dt, loads_at=case.problem_at,
                  method="explicit_euler")
     # the frameworks get the same prescribed values per step: scikit-fem agrees
     table = trajectory_comparison((case_file_scene(path),), ("reference", "skfem"))
     assert table["agrees"].all(), table
+
+
+def moving_side(tmp_path, steps: int, dt: float) -> Path:
+    """The plate clamped on the left, its right side moved in x by ū = 1e-3 sin²(ωt)
+    (ū(0) = ū'(0) = 0: the state at rest is on the constraint), explicit Euler."""
+    return write_case(tmp_path, ["0", "0"], {"dt": dt, "steps": steps,
+                                             "method": "explicit_euler", "alpha": 0.0},
+                      dirichlet=[{"boundary": "left"},
+                                 {"boundary": "right", "components": [0],
+                                  "value": ["1e-3*sin(w*t)**2"]}])
+
+
+def test_explicit_euler_follows_a_prescribed_motion_with_its_exact_rates(tmp_path):
+    """With α = 0 Baumgarte's constraint is Aᵀü = ū''(t): explicit Euler's constrained dofs
+    then follow the scheme's recurrence u += h v, v += h ū''(t) exactly (to round-off), ū''
+    being the exact second derivative of the expression (2ω² cos 2ωt · 1e-3)."""
+    case = load_dynamic_case(moving_side(tmp_path, 200, 0.005))
+    motion = simulate(case.problem, t_end=case.t_end, dt=case.dt, loads_at=case.problem_at,
+                      rates_at=case.rates_at, method="explicit_euler", alpha=0.0,
+                      record="all")
+    u = v = 0.0
+    expected = [0.0]
+    for k in range(case.n_steps):
+        u, v = u + case.dt * v, v + case.dt * 2e-3 * 4.0 * np.cos(4.0 * k * case.dt)
+        expected.append(u)
+    right = np.unique(case.problem.mesh.boundaries["right"])
+    follows = motion.displacement[:, right, 0]
+    assert np.abs(follows - np.array(expected)[:, None]).max() <= ROUND_OFF * 1e-3
+    # and its error to ū itself is the scheme's: order 1 in h (band ±0.1, as for the
+    # spatial orders), measured at the same end time with h halved
+    exact = 1e-3 * np.sin(2.0 * motion.times) ** 2
+    errors = [np.abs(follows - exact[:, None]).max()]
+    fine = load_dynamic_case(moving_side(tmp_path, 400, 0.0025))
+    finer = simulate(fine.problem, t_end=fine.t_end, dt=fine.dt, loads_at=fine.problem_at,
+                     rates_at=fine.rates_at, method="explicit_euler", alpha=0.0, record="all")
+    errors.append(np.abs(finer.displacement[:, right, 0]
+                         - 1e-3 * np.sin(2.0 * finer.times)[:, None] ** 2).max())
+    assert abs(np.log2(errors[0] / errors[1]) - 1.0) <= 0.1, errors
+    # negative: the rates taken as zero (a fixed ū's constraint) leave the side behind
+    wrong = simulate(case.problem, t_end=case.t_end, dt=case.dt, loads_at=case.problem_at,
+                     rates_at=lambda t, order: case.rates_at(t, order) if order == 1
+                     else case.rates_at(0.25, 2), method="explicit_euler", alpha=0.0,
+                     record="all")
+    assert np.abs(wrong.displacement[:, right, 0] - exact[:, None]).max() > 0.1 * 1e-3
+
+
+def test_every_framework_follows_the_same_prescribed_motion(tmp_path):
+    """Explicit Euler with a moving side through scikit-fem's matrices: the same ū, ū', ū''
+    per step (``LoadsInTime``), the trajectory within the scene's tolerance of the oracle's."""
+    path = moving_side(tmp_path, 60, 0.002)
+    table = trajectory_comparison((case_file_scene(path),), ("reference", "skfem"))
+    assert table["agrees"].all(), table
+    assert (table["probe_difference"] <= ROUND_OFF).all(), table
 
 
 def test_a_dynamics_case_solved_statically_names_the_key_using_t(tmp_path):

@@ -91,3 +91,29 @@ def test_an_unknown_name_beside_time_is_named_and_t_listed_as_known():
     with pytest.raises(ExpressionError, match=r"unknown name 'tau' \(known: .*\bt\b") as error:
         parse_expression("sin(tau*t)", time=True)
     assert error.value.token == "tau"
+
+
+@pytest.mark.parametrize("text, first, second", [
+    ("x*sin(3*t) + t**2", lambda x, t: 3 * x * np.cos(3 * t) + 2 * t,
+     lambda x, t: -9 * x * np.sin(3 * t) + 2),
+    ("exp(-t)*cos(2*t + x)", lambda x, t: -np.exp(-t) * (np.cos(2 * t + x)
+                                                        + 2 * np.sin(2 * t + x)),
+     lambda x, t: np.exp(-t) * (-3 * np.cos(2 * t + x) + 4 * np.sin(2 * t + x))),
+    ("(1 + t)**t", lambda x, t: (1 + t)**t * (np.log(1 + t) + t / (1 + t)),
+     lambda x, t: (1 + t)**t * ((np.log(1 + t) + t / (1 + t))**2
+                                + 1 / (1 + t) + 1 / (1 + t)**2)),
+    ("atan2(t, x + 1)/y", lambda x, t: (x + 1) / ((x + 1)**2 + t**2),
+     lambda x, t: -2 * t * (x + 1) / ((x + 1)**2 + t**2)**2),
+])
+def test_time_derivatives_are_exact(text, first, second):
+    """∂/∂t of the tree, once and twice, against the hand derivatives (1e-13: round-off of
+    a few operations; "/y" checks that a coordinate is a constant in t)."""
+    parsed = parse_expression(text, time=True)
+    x, y, t = POINTS[:, 0], POINTS[:, 1], 0.37
+    divide = y if "/y" in text else 1.0
+    np.testing.assert_allclose(parsed.time_derivative(1).values(POINTS, t),
+                               first(x, t) / divide, rtol=1e-13, atol=1e-14)
+    np.testing.assert_allclose(parsed.time_derivative(2).values(POINTS, t),
+                               second(x, t) / divide, rtol=1e-13, atol=1e-14)
+    static = parse_expression("x*sin(y)")
+    assert not static.time_derivative(1).values(POINTS, t).any()

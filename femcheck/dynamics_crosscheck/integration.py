@@ -21,11 +21,14 @@ def simulate_matrices(matrices: DynamicSystem, *, t_end: float, dt: float,
                       u0: np.ndarray | None = None, v0: np.ndarray | None = None,
                       probes: dict[str, int] | None = None, alpha: float = 10.0,
                       load: Callable[[float], np.ndarray] | None = None,
-                      prescribed: Callable[[float], np.ndarray] | None = None) -> Trajectory:
+                      prescribed: Callable[[float], np.ndarray] | None = None,
+                      prescribed_rates: Callable[[float], tuple[np.ndarray, np.ndarray]]
+                      | None = None) -> Trajectory:
     """``reference.dynamics.simulate``'s Euler schemes on given matrices, every step recorded.
 
     probes: name -> node-major dof. load(t), prescribed(t): the load vector and Dirichlet
-    values at each step time, in place of load_schedule(t) times the matrices' f. The loop
+    values at each step time, in place of load_schedule(t) times the matrices' f;
+    prescribed_rates(t): their velocity and acceleration (explicit Euler). The loop
     and energy account are the oracle's own
     (``simulate_system``), so on the oracle's matrices the result equals ``simulate``'s
     (tested).
@@ -40,7 +43,8 @@ def simulate_matrices(matrices: DynamicSystem, *, t_end: float, dt: float,
                            method=method, u0=u, v0=v, probe_dofs=probes or {},
                            load_schedule=load_schedule, alpha=alpha, mass=mass,
                            info={"n_steps": n_steps, "framework": matrices.framework},
-                           load=load, prescribed=prescribed)
+                           load=load, prescribed=prescribed,
+                           prescribed_rates=prescribed_rates)
 
 
 def _flat(value: np.ndarray | None, n_dofs: int, name: str) -> np.ndarray:

@@ -9,7 +9,8 @@ truncated at the round-off of G); each column of U is a Problem whose loads that
 framework assembles (R ≤ min(rows, steps) assemblies, one for a load f(x)·s(t)), and
     f(t_k) = Σ_r σ_r V[k, r] f_r + (the point loads),
 which is that framework's own integral of the fields at t_k to round-off. The Dirichlet
-values at t_k are the Problem's, in the node-major dofs every framework shares.
+values at t_k (and their velocity and acceleration, for explicit Euler's constraint) are
+the Problem's, in the node-major dofs every framework shares.
 """
 
 from __future__ import annotations
@@ -55,7 +56,8 @@ class LoadsInTime:
     sampled once from ``loads_at``, in a basis any framework can assemble (module docstring).
     """
 
-    def __init__(self, loads_at: Callable[[float], Problem], dt: float, n_steps: int):
+    def __init__(self, loads_at: Callable[[float], Problem], dt: float, n_steps: int,
+                 rates_at: Callable[[float, int], Problem] | None = None):
         self.dt, self.n_steps = dt, n_steps
         problems = [loads_at(k * dt) for k in range(n_steps + 1)]
         self.problem = problems[0]
@@ -76,6 +78,9 @@ class LoadsInTime:
             raise ValueError("the constrained dofs change with time: only the Dirichlet "
                              "values may")
         self.prescribed_values = np.array([values for _, values in dofs])
+        self.prescribed_rates_values = None if rates_at is None else [
+            np.array([constrained_dofs(rates_at(k * dt, order))[1] for k in range(n_steps + 1)])
+            for order in (1, 2)]
 
     @property
     def rank(self) -> int:
@@ -103,3 +108,9 @@ class LoadsInTime:
 
     def prescribed(self, t: float) -> np.ndarray:
         return self.prescribed_values[self.step(t)]
+
+    def prescribed_rates(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(ū'(t_k), ū''(t_k)); only with ``rates_at``."""
+        k = self.step(t)
+        velocity, acceleration = self.prescribed_rates_values
+        return velocity[k], acceleration[k]

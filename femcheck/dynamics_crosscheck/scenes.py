@@ -41,6 +41,7 @@ class Scene:
     probe: str
     probe_dof: int
     loads_at: Callable[[float], Problem] | None = None
+    rates_at: Callable[[float, int], Problem] | None = None
     v0: np.ndarray | None = None
     method: str = "implicit_euler"
     mass: str = "consistent"
@@ -55,7 +56,8 @@ class Scene:
         """The loads at every step time, for the frameworks (None for a schedule)."""
         if self.loads_at is None:
             return None
-        return LoadsInTime(self.loads_at, self.dt, self.n_steps)
+        return LoadsInTime(self.loads_at, self.dt, self.n_steps,
+                           self.rates_at if self.method != "implicit_euler" else None)
 
     def tolerance(self) -> float:
         """max(1e-10, (2 + ω₁ t_end)·s₁) for the trajectory differences between frameworks.
@@ -76,13 +78,13 @@ class Scene:
         integrated by the oracle)."""
         return simulate(self.problem, t_end=self.t_end, dt=self.dt, damping=self.damping,
                         load_schedule=self.load_schedule, u0=self.u0, v0=self.v0,
-                        loads_at=self.loads_at, method=self.method, mass=self.mass,
-                        alpha=self.alpha)
+                        loads_at=self.loads_at, rates_at=self.rates_at, method=self.method,
+                        mass=self.mass, alpha=self.alpha)
 
     def simulate(self, matrices: DynamicSystem) -> Trajectory:
         """``simulate_matrices`` of this scene on a framework's matrices; a load of x and t
         is that framework's own assembly of the nodal fields at each step."""
-        load = prescribed = None
+        load = prescribed = rates = None
         if self.loads_in_time is not None:
             from femcheck.adapters.matrices import assemble_matrices
 
@@ -91,11 +93,13 @@ class Scene:
 
             load = self.loads_in_time.framework_load(assemble_load)
             prescribed = self.loads_in_time.prescribed
+            if self.loads_in_time.prescribed_rates_values is not None:
+                rates = self.loads_in_time.prescribed_rates
         return simulate_matrices(matrices, t_end=self.t_end, dt=self.dt,
                                  load_schedule=self.load_schedule, u0=self.u0, v0=self.v0,
                                  probes={self.probe: self.probe_dof}, method=self.method,
                                  mass=self.mass, alpha=self.alpha, load=load,
-                                 prescribed=prescribed)
+                                 prescribed=prescribed, prescribed_rates=rates)
 
 
 def report5_scene(level: int = 1) -> Scene:
@@ -152,7 +156,8 @@ def case_file_scene(path: str | Path, level: int | None = None) -> Scene:
     case = load_dynamic_case(path, level)
     return Scene(case.label, case.problem, case.damping, case.u0, None, case.t_end, case.dt,
                  case.probe, case.probe_dof,
-                 loads_at=case.problem_at if case.time_dependent else None, v0=case.v0,
+                 loads_at=case.problem_at if case.time_dependent else None,
+                 rates_at=case.rates_at if case.time_dependent else None, v0=case.v0,
                  method=case.method, mass=case.mass, alpha=case.alpha)
 
 
