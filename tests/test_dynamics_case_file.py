@@ -225,12 +225,66 @@ def test_prescribed_motion_of_t_is_imposed_at_every_step(tmp_path):
     np.testing.assert_allclose(motion.displacement[:, right, 0], expected[:, None] + 0 * right,
                                rtol=0, atol=1e-18)  # set by elimination: no arithmetic
     assert motion.constraint_violation.max() <= 1e-18
+    # without the motion's velocity and acceleration, Baumgarte's constraint cannot follow
     with pytest.raises(ValueError, match="implicit_euler"):
         simulate(case.problem, t_end=case.t_end, dt=case.dt, loads_at=case.problem_at,
                  method="explicit_euler")
     # the frameworks get the same prescribed values per step: scikit-fem agrees
     table = trajectory_comparison((case_file_scene(path),), ("reference", "skfem"))
     assert table["agrees"].all(), table
+
+
+def moving_side(tmp_path, steps: int, dt: float) -> Path:
+    """The plate clamped on the left, its right side moved in x by ū = 1e-3 sin²(ωt)
+    (ū(0) = ū'(0) = 0: the state at rest is on the constraint), explicit Euler."""
+    return write_case(tmp_path, ["0", "0"], {"dt": dt, "steps": steps,
+                                             "method": "explicit_euler", "alpha": 0.0},
+                      dirichlet=[{"boundary": "left"},
+                                 {"boundary": "right", "components": [0],
+                                  "value": ["1e-3*sin(w*t)**2"]}])
+
+
+def test_explicit_euler_follows_a_prescribed_motion_with_its_exact_rates(tmp_path):
+    """With α = 0 Baumgarte's constraint is Aᵀü = ū''(t): explicit Euler's constrained dofs
+    then follow the scheme's recurrence u += h v, v += h ū''(t) exactly (to round-off), ū''
+    being the exact second derivative of the expression (2ω² cos 2ωt · 1e-3)."""
+    case = load_dynamic_case(moving_side(tmp_path, 200, 0.005))
+    motion = simulate(case.problem, t_end=case.t_end, dt=case.dt, loads_at=case.problem_at,
+                      rates_at=case.rates_at, method="explicit_euler", alpha=0.0,
+                      record="all")
+    u = v = 0.0
+    expected = [0.0]
+    for k in range(case.n_steps):
+        u, v = u + case.dt * v, v + case.dt * 2e-3 * 4.0 * np.cos(4.0 * k * case.dt)
+        expected.append(u)
+    right = np.unique(case.problem.mesh.boundaries["right"])
+    follows = motion.displacement[:, right, 0]
+    assert np.abs(follows - np.array(expected)[:, None]).max() <= ROUND_OFF * 1e-3
+    # and its error to ū itself is the scheme's: order 1 in h (band ±0.1, as for the
+    # spatial orders), measured at the same end time with h halved
+    exact = 1e-3 * np.sin(2.0 * motion.times) ** 2
+    errors = [np.abs(follows - exact[:, None]).max()]
+    fine = load_dynamic_case(moving_side(tmp_path, 400, 0.0025))
+    finer = simulate(fine.problem, t_end=fine.t_end, dt=fine.dt, loads_at=fine.problem_at,
+                     rates_at=fine.rates_at, method="explicit_euler", alpha=0.0, record="all")
+    errors.append(np.abs(finer.displacement[:, right, 0]
+                         - 1e-3 * np.sin(2.0 * finer.times)[:, None] ** 2).max())
+    assert abs(np.log2(errors[0] / errors[1]) - 1.0) <= 0.1, errors
+    # negative: the rates taken as zero (a fixed ū's constraint) leave the side behind
+    wrong = simulate(case.problem, t_end=case.t_end, dt=case.dt, loads_at=case.problem_at,
+                     rates_at=lambda t, order: case.rates_at(t, order) if order == 1
+                     else case.rates_at(0.25, 2), method="explicit_euler", alpha=0.0,
+                     record="all")
+    assert np.abs(wrong.displacement[:, right, 0] - exact[:, None]).max() > 0.1 * 1e-3
+
+
+def test_every_framework_follows_the_same_prescribed_motion(tmp_path):
+    """Explicit Euler with a moving side through scikit-fem's matrices: the same ū, ū', ū''
+    per step (``LoadsInTime``), the trajectory within the scene's tolerance of the oracle's."""
+    path = moving_side(tmp_path, 60, 0.002)
+    table = trajectory_comparison((case_file_scene(path),), ("reference", "skfem"))
+    assert table["agrees"].all(), table
+    assert (table["probe_difference"] <= ROUND_OFF).all(), table
 
 
 def test_a_dynamics_case_solved_statically_names_the_key_using_t(tmp_path):
@@ -242,7 +296,7 @@ def test_a_dynamics_case_solved_statically_names_the_key_using_t(tmp_path):
         cases.load_case(path)
     static = write_case(tmp_path, ["0", "q*t"])
     with pytest.raises(CaseError, match=r"tractions\[0\]\.value\[1\]: 't' \(time\) is for "
-                                        r"dynamics only, and a case file is a static problem"):
+                                        r"dynamics only: a case file is a static problem"):
         cases.load_case(static)
 
 
@@ -264,6 +318,15 @@ def test_a_bad_dynamics_table_names_its_key(tmp_path, dynamics, key, phrase):
     with pytest.raises(CaseError) as raised:
         load_dynamic_case(path)
     assert f"{key}:" in str(raised.value) and phrase in str(raised.value), str(raised.value)
+
+
+def test_t_outside_the_loads_of_a_dynamics_case_is_refused_naming_the_key(tmp_path):
+    """[exact] is a field of x, y, z even in a dynamics case file: t there is named."""
+    path = write_case(tmp_path, ["0", "q*sin(t)"], DYNAMICS,
+                      exact={"displacement": ["0", "t*x"]})
+    with pytest.raises(CaseError, match=r"exact\.displacement\[1\]: 't' \(time\) is for "
+                                        r"dynamics only: .*only its loads and prescribed values"):
+        load_dynamic_case(path)
 
 
 def test_a_constant_named_t_is_refused_where_t_is_time(tmp_path):
@@ -302,7 +365,8 @@ def test_femcheck_dynamics_runs_a_case_file(tmp_path):
     assert len(table) == 1 + 2  # level 0: the oracle's self-check, scikit-fem
     junit = (report / "junit.xml").read_text()
     assert "failures=\"0\"" in junit and "beam/L0/skfem/mode 3" in junit
-    assert "loads vary in time" in (report / "index.md").read_text()
+    page = (report / "index.md").read_text()
+    assert "loads vary in time" in page and "Not available here (left out): skfem" not in page
     frequencies = (report / "frequencies.csv").read_text().splitlines()
     assert len(frequencies) == 1 + 2 * 3  # the oracle and scikit-fem, 3 modes
 
@@ -322,6 +386,17 @@ def test_femcheck_run_of_a_load_of_t_is_a_usage_error_naming_the_key(tmp_path, c
                    "--report-dir", str(tmp_path / "r"), "--no-cache", "--quiet"])
     assert status == 2
     assert "tractions[0].value[1]: uses t (time)" in capsys.readouterr().err
+
+
+def test_an_unstable_step_is_a_usage_error_naming_dt(tmp_path, capsys):
+    """Explicit Euler without damping amplifies every mode (|1 + ihω| > 1): a step this
+    large overflows, and the command says which key, not a traceback."""
+    path = write_case(tmp_path, ["0", "-q*sin(w*t)"],
+                      {"dt": 0.5, "steps": 3000, "method": "explicit_euler"})
+    status = main(["dynamics", "--case-file", str(path), "--adapters", "skfem",
+                   "--report-dir", str(tmp_path / "r")])
+    error = capsys.readouterr().err
+    assert status == 2 and "dynamics.dt" in error and "unstable" in error, error
 
 
 def test_femcheck_dynamics_refuses_a_case_file_without_dynamics(tmp_path, capsys):
