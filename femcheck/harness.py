@@ -248,10 +248,11 @@ def run_suite(
     drawn: dict[str, dict[str, list[Path]]] = {}  # each case's plots, once its last level is in
 
     def analyse_level(run: CaseLevel) -> list[ResultRow]:
+        if nodal is not None:  # started first: at 1e6 dofs the longest part of the level's
+            nodal.mkdir(exist_ok=True)  # analysis, which reads the same solutions meanwhile
+            nodal_levels.append(nodal_writer.submit(write_nodal_level, run, nodal))
         rows = analyse_run(run, cache)
         if nodal is not None:
-            nodal.mkdir(exist_ok=True)
-            nodal_levels.append(nodal_writer.submit(write_nodal_level, run, nodal))
             case_rows.setdefault(run.case, []).extend(rows)
             levels_left[run.case] -= 1
             if levels_left[run.case] == 0:  # levels are analysed in planned order
