@@ -76,19 +76,20 @@ def amg_hierarchy(A: sp.spmatrix, near_nullspace: np.ndarray, blocksize: int = 1
     CSR (RELAXATION_3D): every level's matrix is converted once, the finest is A itself.
     """
     import pyamg
-    from pyamg.relaxation.smoothing import change_smoothers
 
     A = sp.csr_matrix(A)
     blocked = blocksize > 1 and A.shape[0] % blocksize == 0
+    relaxed_on_csr = blocked and blocksize == 3
     settings = AMG_SETTINGS_3D if blocksize == 3 else {}
+    if relaxed_on_csr:  # the point smoother takes its level's matrix when called: CSR below
+        settings = {**settings, "presmoother": RELAXATION_3D, "postsmoother": RELAXATION_3D}
     hierarchy = pyamg.smoothed_aggregation_solver(
         sp.bsr_matrix(A, blocksize=(blocksize, blocksize)) if blocked else A,
         B=near_nullspace, symmetry="hermitian", **settings)
-    if blocked and blocksize == 3:
+    if relaxed_on_csr:
         hierarchy.levels[0].A = A
         for level in hierarchy.levels[1:]:
             level.A = level.A.tocsr()
-        change_smoothers(hierarchy, RELAXATION_3D, RELAXATION_3D)
     return hierarchy
 
 
