@@ -76,20 +76,47 @@ def amg_hierarchy(A: sp.spmatrix, near_nullspace: np.ndarray, blocksize: int = 1
     CSR (RELAXATION_3D): every level's matrix is converted once, the finest is A itself.
     """
     import pyamg
-    from pyamg.relaxation.smoothing import change_smoothers
 
     A = sp.csr_matrix(A)
     blocked = blocksize > 1 and A.shape[0] % blocksize == 0
+    relaxed_on_csr = blocked and blocksize == 3
     settings = AMG_SETTINGS_3D if blocksize == 3 else {}
+    if relaxed_on_csr:  # the point smoother takes its level's matrix when called: CSR below
+        settings = {**settings, "presmoother": RELAXATION_3D, "postsmoother": RELAXATION_3D}
     hierarchy = pyamg.smoothed_aggregation_solver(
         sp.bsr_matrix(A, blocksize=(blocksize, blocksize)) if blocked else A,
         B=near_nullspace, symmetry="hermitian", **settings)
-    if blocked and blocksize == 3:
+    if relaxed_on_csr:
         hierarchy.levels[0].A = A
         for level in hierarchy.levels[1:]:
             level.A = level.A.tocsr()
-        change_smoothers(hierarchy, RELAXATION_3D, RELAXATION_3D)
     return hierarchy
+
+
+def v_cycle(hierarchy) -> spla.LinearOperator:
+    """One V-cycle of a pyamg hierarchy from a zero initial guess, as a preconditioner.
+
+    The cycle of pyamg's own (``hierarchy.aspreconditioner``), without its stopping test:
+    that runs pyamg's solve loop for one cycle, which forms the residual's norm before and
+    after it, two more matrix-vector products on the finest level for every application
+    (~20 % of a CG iteration at 1e5 dofs). Per level: pre-smooth, restrict the residual,
+    correct by the coarser level's cycle, post-smooth; the coarsest level solved directly.
+    """
+    levels = hierarchy.levels
+
+    def cycle(level: int, b: np.ndarray) -> np.ndarray:
+        if level == len(levels) - 1:
+            return hierarchy.coarse_solver(levels[level].A, b)
+        here = levels[level]
+        x = np.zeros_like(b)
+        here.presmoother(here.A, x, b)
+        x += here.P @ cycle(level + 1, here.R @ (b - here.A @ x))
+        here.postsmoother(here.A, x, b)
+        return x
+
+    finest = levels[0].A
+    return spla.LinearOperator(finest.shape, matvec=lambda b: cycle(0, np.ravel(b)),
+                               dtype=finest.dtype)
 
 
 def cg_amg_solve(A: sp.spmatrix, b: np.ndarray, near_nullspace: np.ndarray,
@@ -103,7 +130,7 @@ def cg_amg_solve(A: sp.spmatrix, b: np.ndarray, near_nullspace: np.ndarray,
     """
     A = sp.csr_matrix(A)
     hierarchy = amg_hierarchy(A, near_nullspace, blocksize)
-    preconditioner = hierarchy.aspreconditioner(cycle="V")
+    preconditioner = v_cycle(hierarchy)
     iterations = 0
 
     def count(_):
