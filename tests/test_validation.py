@@ -474,3 +474,15 @@ def test_node_components_label_as_the_node_graph_does():
     expected = connected_components(graph, directed=False)[1]
     np.testing.assert_array_equal(rigid_modes.node_components(cells, 60), expected)
     assert len(set(expected)) >= 3
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_longest_edges_are_the_largest_edge_norms(dim):
+    # gathered per coordinate and summed column by column; against np.linalg.norm of every
+    # edge: 1e-15 relative, the same three squares summed in another order at most
+    rng = np.random.default_rng(dim)
+    points = rng.normal(size=(40, dim))
+    cells = np.array([rng.choice(40, dim + 1, replace=False) for _ in range(200)])
+    expected = np.max([np.linalg.norm(points[cells[:, j]] - points[cells[:, i]], axis=1)
+                       for i in range(dim + 1) for j in range(i + 1, dim + 1)], axis=0)
+    np.testing.assert_allclose(geometry.longest_edges(points, cells), expected, rtol=1e-15)
