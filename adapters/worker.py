@@ -43,7 +43,8 @@ def run_job(job: dict):
         adapter = get_adapter(job["adapter"])
         started = time.perf_counter()
         problem = job_problem(job)
-        obtained = {"problem_source": "file" if job.get("problem_file") else "spec",
+        obtained = {"problem_source": job.get("problem_source",
+                                              "file" if job.get("problem_file") else "spec"),
                     "problem_seconds": time.perf_counter() - started}
         skip = skip_reason(adapter, problem)
         if skip is not None:
@@ -69,7 +70,12 @@ def job_problem(job: dict) -> Problem:
         return build_problem(job["spec"])
     from femcheck.contracts.problem_file import load_problem
 
-    problem = load_problem(job["problem_file"])
+    try:
+        problem = load_problem(job["problem_file"])
+    except Exception as error:  # e.g. a class of the user's script, which a child cannot
+        # import by that name: the spec still names the factory, as before the file
+        job["problem_source"] = f"spec (the harness's file: {type(error).__name__}: {error})"
+        return build_problem(job["spec"])
     if job["spec"].get("validated") is not True:
         from femcheck.contracts.validation import validate
 

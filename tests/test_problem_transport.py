@@ -137,3 +137,18 @@ def test_a_child_validates_the_file_of_an_unmarked_spec(factory_module):
     spec = {"factory": "transported_factory:unconstrained", "args": [0]}
     solution = run_isolated("reference", spec, {}, timeout=120, problem=problem)
     assert solution.status == "failed" and "RigidBodyMotion" in solution.reason
+
+
+def test_a_file_the_child_cannot_read_falls_back_to_the_spec(tmp_path, monkeypatch):
+    # a parameter whose class only the harness can import (say, one of the user's script)
+    (tmp_path / "harness_only.py").write_text("class Marker:\n    pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))  # not on the children's PYTHONPATH
+    import harness_only
+
+    problem = cases.build("cantilever", 0)
+    problem = replace(problem, params={**problem.params, "marker": harness_only.Marker()})
+    spec = problem_spec("cantilever", 0, {})
+    solution = run_isolated("reference", child_spec(spec), {}, timeout=120, problem=problem)
+    assert solution.ok, solution.reason
+    source = solution.extra["problem_source"]
+    assert source.startswith("spec (the harness's file: ModuleNotFoundError"), source
