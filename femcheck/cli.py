@@ -15,6 +15,7 @@ import sys
 import time
 import warnings
 from pathlib import Path
+from typing import Callable
 
 from femcheck.faults import Interrupted, UnusableFolder, interrupts_raised
 from femcheck.usage import (
@@ -90,28 +91,39 @@ def check_problems_build(case_names: list[str], levels: list[int] | None, params
     return built
 
 
-def probe_adapters_meanwhile(names: list[str]) -> None:
-    """Ask each built-in adapter's ``available()`` in a daemon thread of its own, now.
+def probe_adapters_meanwhile(names: list[str], jobs: int) -> Callable[[], None]:
+    """Ask each built-in adapter's ``available()`` now, ``jobs`` at a time, in daemon
+    threads; returns the function that waits for their answers.
 
     An answer may be an import in a child process (FEniCSx: dolfinx, petsc4py and mpi4py,
     ~3 s), remembered for the run (adapters.base.module_available): asked while the
-    Problems are validated, it is ready when the run asks. Nothing is solved before the
-    validation: these only import. A daemon thread: a usage error exits without waiting.
+    Problems are validated, it is ready when the run asks (which waits for these first,
+    so that no framework is probed twice). Nothing is solved before the validation: these
+    only import. Daemon threads: a usage error exits without waiting for them.
     """
     import threading
 
     from femcheck.adapters import ADAPTERS, get_adapter
 
-    def probe(name: str) -> None:
-        try:
-            get_adapter(name).available()
-        except Exception:  # asked again, and reported, where the run needs the answer
-            pass
+    slots = threading.Semaphore(max(1, jobs))
 
-    for name in names:
-        if name in ADAPTERS:
-            threading.Thread(target=probe, args=(name,), daemon=True,
-                             name=f"femcheck-probe-{name}").start()
+    def probe(name: str) -> None:
+        with slots:
+            try:
+                get_adapter(name).available()
+            except Exception:  # asked again, and reported, where the run needs the answer
+                pass
+
+    threads = [threading.Thread(target=probe, args=(name,), daemon=True,
+                                name=f"femcheck-probe-{name}")
+               for name in dict.fromkeys(names) if name in ADAPTERS]
+    for thread in threads:
+        thread.start()
+
+    def answered() -> None:
+        for thread in threads:
+            thread.join()
+    return answered
 
 
 def check_factories_build(factories: list[str], levels: list[int] | None,
@@ -344,10 +356,12 @@ def command_run(args: argparse.Namespace) -> int:
         check_case_labels(selection)
     except ValueError as error:
         raise UsageError(str(error)) from None
-    probe_adapters_meanwhile(adapter_names)  # while the Problems are built and validated
+    # while the Problems are built and validated
+    probes_answered = probe_adapters_meanwhile(adapter_names, jobs)
     built = check_problems_build(case_names, levels, params, args.case_file)
     built |= check_factories_build(args.problem, levels, params)
     check_user_adapters_import(adapter_names, args.timeout)
+    probes_answered()
     report_dir = args.report_dir or Path("reports") / time.strftime("%Y%m%d-%H%M%S")
     result, index = run_suite(selection, report_dir=report_dir, cache_dir=args.cache_dir,
                               baseline_dir=args.baseline_dir, use_cache=not args.no_cache,

@@ -120,3 +120,37 @@ def test_failure_lines_are_not_prefixed_twice(tmp_path, capsys):
     failed = [line for line in out.splitlines() if "FAILED" in line]
     assert status == 1 and failed
     assert all(line.count("FAILED") == 1 for line in failed)
+
+
+def test_adapters_are_probed_in_the_background_jobs_at_a_time(monkeypatch):
+    # femcheck run asks every selected adapter's available() while it validates the
+    # Problems, at most --jobs at a time, and waits for the answers before the run (which
+    # then finds them remembered instead of probing each framework a second time)
+    import threading
+    import time
+
+    from femcheck import cli
+    from femcheck.adapters import ADAPTERS
+    from femcheck.adapters.reference_adapter import ReferenceAdapter
+
+    running, seen, lock = [], [], threading.Lock()
+
+    class SlowToProbe(ReferenceAdapter):
+        def available(self):
+            with lock:
+                running.append(1)
+                seen.append((threading.current_thread().name, len(running)))
+            time.sleep(0.2)
+            with lock:
+                running.pop()
+            return True, ""
+
+    for name in ("slow_a", "slow_b", "slow_c"):
+        monkeypatch.setitem(ADAPTERS, name, SlowToProbe)
+    started = time.perf_counter()
+    answered = cli.probe_adapters_meanwhile(["slow_a", "slow_b", "slow_c", "tests:Mine"], 2)
+    assert time.perf_counter() - started < 0.15  # returned before any answer
+    answered()
+    assert len(seen) == 3  # the built-in names only: a user's adapter is asked in its child
+    assert all(thread.startswith("femcheck-probe-") for thread, _ in seen)
+    assert max(concurrent for _, concurrent in seen) <= 2
