@@ -209,7 +209,10 @@ class VersionAction(argparse.Action):
         parser.exit()
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The whole command line; given the ``command`` being run, the other commands'
+    modules are not imported (``femcheck.work_precision`` alone takes a second): they are
+    listed by name and summary only."""
     parser = argparse.ArgumentParser(prog="femcheck", description=DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action=VersionAction,
@@ -267,13 +270,16 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress output")
 
     for name, (module, summary) in EXTRA_COMMANDS.items():
+        if command is not None and command != name:
+            commands.add_parser(name, help=summary)  # parsed only when it is the command
+            continue
         try:
-            command = importlib.import_module(module)
+            extra = importlib.import_module(module)
         except ModuleNotFoundError as error:
             if error.name != module:
                 raise
             continue  # not built yet: not offered
-        command.add_arguments(commands.add_parser(name, help=summary,
+        extra.add_arguments(commands.add_parser(name, help=summary,
                                                   formatter_class=DefaultsHelpFormatter))
     return parser
 
@@ -413,7 +419,11 @@ MATPLOTLIB_3D_WARNING = "Unable to import Axes3D"
 
 def main(argv: list[str] | None = None) -> int:
     warnings.filterwarnings("ignore", message=MATPLOTLIB_3D_WARNING, category=UserWarning)
-    parser = build_parser()
+    words = sys.argv[1:] if argv is None else argv
+    named = next((word for word in words if not word.startswith("-")), None)
+    before = words[:words.index(named)] if named is not None else words
+    whole = named is None or "-h" in before or "--help" in before  # the help lists all
+    parser = build_parser(None if whole else named)
     args = parser.parse_args(argv)  # argparse itself exits 2 on a usage error
     try:
         if args.command == "list":

@@ -31,6 +31,23 @@ def test_help_says_each_default_once_and_never_none(command):
         assert option.count("(default") <= 1, option
 
 
+def test_a_command_imports_only_its_own_module():
+    """``femcheck run`` does not import bench's, stress's or dynamics's modules (a second of
+    start-up), while the whole help still lists every command."""
+    import subprocess
+    import sys
+
+    probe = ("import sys; from femcheck.cli import EXTRA_COMMANDS, build_parser; "
+             "parser = build_parser('run'); "
+             "print(sorted(m for m, _ in EXTRA_COMMANDS.values() if m in sys.modules)); "
+             "[c] = [a for a in build_parser()._actions if a.dest == 'command']; "
+             "print(sorted(c.choices))")
+    loaded, listed = subprocess.run([sys.executable, "-c", probe], capture_output=True,
+                                    text=True, check=True).stdout.splitlines()
+    assert loaded == "[]"
+    assert all(name in listed for name in ["run", "list", *EXTRA_COMMANDS])
+
+
 def test_case_file_takes_a_file(capsys):
     parser = build_parser()
     [commands] = [a for a in parser._actions if a.dest == "command"]
