@@ -307,6 +307,7 @@ def command_list() -> int:
 
 @interrupts_raised()  # SIGTERM unwinds the run from the first child started (the import check) on
 def command_run(args: argparse.Namespace) -> int:
+    started = time.perf_counter()  # the run's wall time counts building and validating too
     from femcheck import cases
     from femcheck.adapters import ADAPTERS
     from femcheck.harness import run_suite
@@ -372,7 +373,7 @@ def command_run(args: argparse.Namespace) -> int:
     result, index = run_suite(selection, report_dir=report_dir, cache_dir=args.cache_dir,
                               baseline_dir=args.baseline_dir, use_cache=not args.no_cache,
                               update_baselines=args.update_baselines, quiet=args.quiet,
-                              fit_levels=args.fit_levels, built=built)
+                              fit_levels=args.fit_levels, built=built, started_at=started)
     from femcheck.run_report import verdict_line
 
     failed = result.failures

@@ -196,6 +196,7 @@ def run_suite(
     fit_levels: int | None = None,
     built: Mapping[str, Problem] | None = None,
     analyse_while_solving: bool = True,
+    started_at: float | None = None,
 ) -> tuple[RunResult, Path]:
     """Run ``selection`` end to end and write the report; returns (result, index.md).
 
@@ -210,6 +211,8 @@ def run_suite(
     published), and a case's plots once its last level is, while later levels solve (the
     result is the same either way: a level's analysis depends on that level alone, a
     case's plots on its levels alone).
+    ``started_at``: the ``time.perf_counter()`` the caller's run began at (the CLI's, before
+    it built and validated the Problems), so that the run's wall time counts that too.
     """
     from femcheck.contracts.checks import DEFAULT_BASELINE_DIR
     from femcheck.published_checks import published_checks
@@ -227,6 +230,9 @@ def run_suite(
     check_report_folder(Path(report_dir))
     progress = Progress(len(planned_runs(selection)) * len(selection.adapters), quiet)
     phases, mark = {}, time.perf_counter()
+    if started_at is not None:
+        phases["problems built and validated"] = mark - started_at
+        started = started_at
 
     def phase(name: str) -> None:
         nonlocal mark

@@ -118,3 +118,34 @@ def test_two_factories_of_one_name_are_refused(tmp_path, factories, capsys):
     error = capsys.readouterr().err
     assert f"factory wrong_{factories}:plate would have the case label 'plate', as factory " \
            f"{factories}:plate" in error
+
+
+SLOW_PLATE = '''
+import time
+
+from {module} import plate as quick_plate
+
+
+def plate(level):
+    time.sleep(1.5)  # a Problem that takes a while to build, as a million-dof one does
+    return quick_plate(level)
+'''
+
+
+def test_the_runs_wall_time_counts_building_the_problem_and_every_report_file(
+        tmp_path, factories, capsys):
+    """The time femcheck reports is the run's: the Problems built and validated before the
+    solves (here 1.5 s of it) and every report file, not only the solves and analysis."""
+    import time
+
+    (tmp_path / f"slow_{factories}.py").write_text(SLOW_PLATE.format(module=factories))
+    started = time.perf_counter()
+    assert run(tmp_path, "--problem", f"slow_{factories}:plate", "--adapters", "reference") == 0
+    elapsed = time.perf_counter() - started
+    page = (tmp_path / "report" / "index.md").read_text()
+    [line] = [line for line in page.splitlines() if line.startswith("- wall time:")]
+    built = float(line.split("problems built and validated ")[1].split(" s")[0])
+    reported = float(page.split(" s**")[0].rsplit(", ", 1)[1])
+    assert built >= 1.5  # the factory's own sleep, in the parent, before any solve
+    # everything but the page itself and the folder's rename: well under 0.5 s here
+    assert elapsed - 0.5 <= reported <= elapsed

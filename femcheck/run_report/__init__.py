@@ -50,9 +50,7 @@ def write_report(result: RunResult, folder: Path, cache: ResultCache | None = No
     folder = Path(folder)
     staging = stage_report_folder(folder)
     try:
-        write_report_files(result, staging, cache, nodal_written, drawn_plots)
-        if nodal_finished is not None:
-            nodal_finished()
+        write_report_files(result, staging, cache, nodal_written, drawn_plots, nodal_finished)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
@@ -61,9 +59,12 @@ def write_report(result: RunResult, folder: Path, cache: ResultCache | None = No
 
 
 def write_report_files(result: RunResult, folder: Path, cache: ResultCache | None,
-                       nodal_written: bool = False, drawn_plots: dict | None = None) -> None:
+                       nodal_written: bool = False, drawn_plots: dict | None = None,
+                       nodal_finished: Callable[[], None] | None = None) -> None:
     """Every report file into the existing ``folder``, in place (no staging); nodal/ only
-    unless ``nodal_written``, the plots of the cases not in ``drawn_plots``."""
+    unless ``nodal_written``, the plots of the cases not in ``drawn_plots``. The page is
+    written last, once ``nodal_finished`` has returned: its phases and the run's
+    ``duration`` then count every file but the page itself."""
     started = time.perf_counter()
     flat_rows = [row.as_flat_dict() for row in result.rows]
     rows = pd.DataFrame(flat_rows)
@@ -79,7 +80,10 @@ def write_report_files(result: RunResult, folder: Path, cache: ResultCache | Non
     plots = write_plots(rows, convergence, folder, cache, drawn_plots)
     write_junit(result, folder / "junit.xml")
     write_baseline_diffs(result, folder / "baselines")
+    if nodal_finished is not None:
+        nodal_finished()
     result.phases["report files and plots"] = time.perf_counter() - started  # the page is last
+    result.duration += result.phases["report files and plots"]
     write_page(result, rows, convergence, plots, folder)
 
 
