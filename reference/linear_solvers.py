@@ -83,9 +83,17 @@ def amg_hierarchy(A: sp.spmatrix, near_nullspace: np.ndarray, blocksize: int = 1
     settings = AMG_SETTINGS_3D if blocksize == 3 else {}
     if relaxed_on_csr:  # the point smoother takes its level's matrix when called: CSR below
         settings = {**settings, "presmoother": RELAXATION_3D, "postsmoother": RELAXATION_3D}
-    hierarchy = pyamg.smoothed_aggregation_solver(
-        sp.bsr_matrix(A, blocksize=(blocksize, blocksize)) if blocked else A,
-        B=near_nullspace, symmetry="hermitian", **settings)
+    # pyamg starts its spectral-radius estimates (the prolongation smoother's ω) from
+    # np.random.rand: a fixed start makes the same A give the same hierarchy, so the
+    # oracle's iterative solve is repeatable to the last bit; the caller's stream is kept.
+    caller_state = np.random.get_state()
+    np.random.seed(0)
+    try:
+        hierarchy = pyamg.smoothed_aggregation_solver(
+            sp.bsr_matrix(A, blocksize=(blocksize, blocksize)) if blocked else A,
+            B=near_nullspace, symmetry="hermitian", **settings)
+    finally:
+        np.random.set_state(caller_state)
     if relaxed_on_csr:
         hierarchy.levels[0].A = A
         for level in hierarchy.levels[1:]:

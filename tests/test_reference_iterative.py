@@ -121,3 +121,24 @@ def test_v_cycle_is_pyamgs_cycle_without_its_residual_norms(levels):
     obtained = v_cycle(hierarchy) @ r
     assert np.linalg.norm(obtained - expected) <= 1e-14 * np.linalg.norm(expected)
     assert not np.allclose(obtained, r)  # it does something: not the identity
+
+
+def test_amg_hierarchy_is_repeatable_and_keeps_the_callers_random_stream():
+    """pyamg's ω estimate starts from np.random: without a fixed start two setups of one A
+    differ (their cycles by ~4e-3 relative on this block, measured); with it they are identical, and
+    the caller's np.random stream continues as if no setup had run."""
+    problem = clamped_block()
+    dofs, values = constrained_dofs(problem)
+    A, _ = elimination_system(stiffness_matrix(problem), external_force(problem), dofs, values)
+    modes = rigid_body_modes(problem.mesh.points)
+    r = np.random.default_rng(5).standard_normal(A.shape[0])
+    np.random.seed(123)
+    expected_next = np.random.rand(3)
+    np.random.seed(123)
+    first = v_cycle(amg_hierarchy(A, modes, blocksize=3)) @ r
+    np.random.rand(7)  # a different global stream before the second setup
+    second = v_cycle(amg_hierarchy(A, modes, blocksize=3)) @ r
+    assert np.array_equal(first, second)
+    np.random.seed(123)
+    amg_hierarchy(A, modes, blocksize=3)
+    assert np.array_equal(np.random.rand(3), expected_next)
