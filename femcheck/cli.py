@@ -15,7 +15,6 @@ import sys
 import time
 import warnings
 from pathlib import Path
-from typing import Callable
 
 from femcheck.faults import Interrupted, UnusableFolder, interrupts_raised
 from femcheck.usage import (
@@ -89,41 +88,6 @@ def check_problems_build(case_names: list[str], levels: list[int] | None, params
             where = "" if named else f"--case-file {path}: "
             raise UsageError(where + _input_error(error)) from None
     return built
-
-
-def probe_adapters_meanwhile(names: list[str], jobs: int) -> Callable[[], None]:
-    """Ask each built-in adapter's ``available()`` now, ``jobs`` at a time, in daemon
-    threads; returns the function that waits for their answers.
-
-    An answer may be an import in a child process (FEniCSx: dolfinx, petsc4py and mpi4py,
-    ~3 s), remembered for the run (adapters.base.module_available): asked while the
-    Problems are validated, it is ready when the run asks (which waits for these first,
-    so that no framework is probed twice). Nothing is solved before the validation: these
-    only import. Daemon threads: a usage error exits without waiting for them.
-    """
-    import threading
-
-    from femcheck.adapters import ADAPTERS, get_adapter
-
-    slots = threading.Semaphore(max(1, jobs))
-
-    def probe(name: str) -> None:
-        with slots:
-            try:
-                get_adapter(name).available()
-            except Exception:  # asked again, and reported, where the run needs the answer
-                pass
-
-    threads = [threading.Thread(target=probe, args=(name,), daemon=True,
-                                name=f"femcheck-probe-{name}")
-               for name in dict.fromkeys(names) if name in ADAPTERS]
-    for thread in threads:
-        thread.start()
-
-    def answered() -> None:
-        for thread in threads:
-            thread.join()
-    return answered
 
 
 def check_factories_build(factories: list[str], levels: list[int] | None,
@@ -311,7 +275,7 @@ def command_run(args: argparse.Namespace) -> int:
     from femcheck import cases
     from femcheck.adapters import ADAPTERS
     from femcheck.harness import run_suite
-    from femcheck.runner import Selection, check_case_labels
+    from femcheck.runner import Selection, check_case_labels, probe_availability
 
     try:
         case_names = split_list(args.cases, "--cases")
@@ -364,7 +328,7 @@ def command_run(args: argparse.Namespace) -> int:
     except ValueError as error:
         raise UsageError(str(error)) from None
     # while the Problems are built and validated
-    probes_answered = probe_adapters_meanwhile(adapter_names, jobs)
+    probes_answered = probe_availability(adapter_names, jobs)
     built = check_problems_build(case_names, levels, params, args.case_file)
     built |= check_factories_build(args.problem, levels, params)
     check_user_adapters_import(adapter_names, args.timeout)

@@ -255,7 +255,7 @@ def solve_all(
             announced += 1
 
     try:
-        _probe_availability(selection.adapters, executor)
+        probe_availability(selection.adapters, selection.jobs)()
         for case, level, spec in planned_runs(selection):
             label = f"{case} level {level}"
             try:
@@ -294,18 +294,40 @@ def solve_all(
     return runs
 
 
-def _probe_availability(names: list[str], executor) -> None:
-    """Ask every registered adapter's available() at once, side by side: each may import
-    its framework in a child process (remembered for the run, adapters.base)."""
+def probe_availability(names: list[str], jobs: int) -> Callable[[], None]:
+    """Ask each built-in adapter's ``available()`` now, ``jobs`` at a time, in daemon
+    threads; returns the function that waits for their answers.
+
+    An answer may be an import in a child process (FEniCSx: dolfinx, petsc4py and mpi4py,
+    ~3 s), remembered for the run (adapters.base.module_available): asked while the
+    Problems are validated (the CLI), it is ready when the run asks (``solve_all`` probes
+    and waits here too: an answer already given is not asked again). Nothing is solved
+    before the validation: these only import. Daemon threads: a usage error exits without
+    waiting for them.
+    """
+    import threading
+
     from femcheck.adapters import ADAPTERS, get_adapter
 
-    def probe(name: str) -> None:
-        try:
-            get_adapter(name).available()
-        except Exception:  # asked again, and recorded, where the run needs the answer
-            pass
+    slots = threading.Semaphore(max(1, jobs))
 
-    list(executor.map(probe, [name for name in names if name in ADAPTERS]))
+    def probe(name: str) -> None:
+        with slots:
+            try:
+                get_adapter(name).available()
+            except Exception:  # asked again, and reported, where the run needs the answer
+                pass
+
+    threads = [threading.Thread(target=probe, args=(name,), daemon=True,
+                                name=f"femcheck-probe-{name}")
+               for name in dict.fromkeys(names) if name in ADAPTERS]
+    for thread in threads:
+        thread.start()
+
+    def answered() -> None:
+        for thread in threads:
+            thread.join()
+    return answered
 
 
 @dataclass

@@ -129,9 +129,9 @@ def test_adapters_are_probed_in_the_background_jobs_at_a_time(monkeypatch):
     import threading
     import time
 
-    from femcheck import cli
     from femcheck.adapters import ADAPTERS
     from femcheck.adapters.reference_adapter import ReferenceAdapter
+    from femcheck.runner import probe_availability
 
     running, seen, lock = [], [], threading.Lock()
 
@@ -148,7 +148,7 @@ def test_adapters_are_probed_in_the_background_jobs_at_a_time(monkeypatch):
     for name in ("slow_a", "slow_b", "slow_c"):
         monkeypatch.setitem(ADAPTERS, name, SlowToProbe)
     started = time.perf_counter()
-    answered = cli.probe_adapters_meanwhile(["slow_a", "slow_b", "slow_c", "tests:Mine"], 2)
+    answered = probe_availability(["slow_a", "slow_b", "slow_c", "tests:Mine"], 2)
     assert time.perf_counter() - started < 0.15  # returned before any answer
     answered()
     assert len(seen) == 3  # the built-in names only: a user's adapter is asked in its child
