@@ -218,7 +218,7 @@ def run_suite(
     from femcheck.published_checks import published_checks
     from femcheck.verdict import evaluate_checks
 
-    started = time.perf_counter()
+    started = time.perf_counter() if started_at is None else started_at
     # the library versions import every framework (13 s of a cold run's analysis once):
     # read in a thread while the children solve, the parent mostly waiting on them
     versions_reader = ThreadPoolExecutor(1, thread_name_prefix="femcheck-versions")
@@ -232,7 +232,6 @@ def run_suite(
     phases, mark = {}, time.perf_counter()
     if started_at is not None:
         phases["problems built and validated"] = mark - started_at
-        started = started_at
 
     def phase(name: str) -> None:
         nonlocal mark
