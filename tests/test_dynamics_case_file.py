@@ -381,6 +381,17 @@ def test_femcheck_dynamics_case_file_usage_errors(tmp_path, capsys, arguments, p
     assert status == 2 and phrase in capsys.readouterr().err
 
 
+def test_a_bad_modes_is_refused_before_anything_is_integrated(tmp_path, capsys, monkeypatch):
+    from femcheck import dynamics_crosscheck
+
+    def integrated(*args, **kwargs):
+        raise AssertionError("the trajectories were integrated before --modes was checked")
+    monkeypatch.setattr(dynamics_crosscheck, "trajectory_comparison", integrated)
+    status = main(["dynamics", "--case-file", str(EXAMPLE), "--modes", "0",
+                   "--report-dir", str(tmp_path / "r")])
+    assert status == 2 and "--modes must be at least 1, got 0" in capsys.readouterr().err
+
+
 def test_femcheck_run_of_a_load_of_t_is_a_usage_error_naming_the_key(tmp_path, capsys):
     status = main(["run", "--case-file", str(EXAMPLE), "--adapters", "reference",
                    "--report-dir", str(tmp_path / "r"), "--no-cache", "--quiet"])

@@ -67,8 +67,8 @@ def run(args: argparse.Namespace) -> int:
 
     Exit status 1 when a trajectory or a frequency disagrees beyond its tolerance.
     """
-    from femcheck.rendering import Section, Verdict, render_markdown, write_page
-    from femcheck.usage import EXIT_FAIL, EXIT_PASS, UsageError, parse_levels, parse_params
+    from femcheck.rendering import Section
+    from femcheck.usage import UsageError, parse_levels, parse_params
 
     if getattr(args, "case_file", None) is not None:
         return run_case_file(args)
@@ -88,13 +88,10 @@ def run(args: argparse.Namespace) -> int:
     limits = frequency_limits(frequencies_)
     disagreements = int((~trajectories["agrees"]).sum() + (~frequencies_["agrees"]).sum()
                         + (~limits.get("agrees_with_timoshenko", pd.Series(dtype=bool))).sum())
-    verdict = ("PASS: every framework agrees with the oracle" if not disagreements
-               else f"FAIL: {disagreements} comparisons beyond their tolerance")
     matrix_table = matrices.pivot_table(index=["case", "framework"], columns="matrix",
                                         values="difference", sort=False).reset_index()
     sections = [
-        Section("", [Verdict(verdict, failed=bool(disagreements))]
-                + missing),
+        Section("", [_verdict(disagreements)] + missing),
         Section("Matrices against the oracle's (max-norm relative difference)", [matrix_table]),
         Section("Trajectories (implicit Euler, consistent mass; max over time)",
                 [trajectories.drop(columns=["probe_max", "energy_max"])]),
@@ -103,16 +100,9 @@ def run(args: argparse.Namespace) -> int:
                 f"κ = 5/6, within {TIMOSHENKO_BAND:.1%}; Euler–Bernoulli: the slender limit)",
                 [limits] if not limits.empty else ["fewer than three levels: no limit"]),
     ]
-    print(render_markdown(TITLE, sections))
-    folder = args.report_dir or Path("reports") / time.strftime("dynamics-%Y%m%d-%H%M%S")
-    write_page(folder, TITLE, sections)
-    matrices.to_csv(folder / "matrices.csv", index=False)
-    trajectories.to_csv(folder / "trajectories.csv", index=False)
-    frequencies_.to_csv(folder / "frequencies.csv", index=False)
-    limits.to_csv(folder / "frequency_limits.csv", index=False)
-    write_dynamics_junit(trajectories, frequencies_, folder / "junit.xml", case=args.case)
-    print(f"\nreport: {folder / 'index.html'}")
-    return EXIT_FAIL if disagreements else EXIT_PASS
+    tables = {"matrices": matrices, "frequency_limits": limits}
+    return _write_report(args, TITLE, sections, tables, trajectories, frequencies_, args.case,
+                         disagreements)
 
 
 def run_case_file(args: argparse.Namespace) -> int:
@@ -121,8 +111,8 @@ def run_case_file(args: argparse.Namespace) -> int:
     oracle; exit status 1 on a disagreement."""
     from femcheck.cases.mesh_file import case_file_levels
     from femcheck.cases.registry import CaseError
-    from femcheck.rendering import Section, Verdict, render_markdown, write_page
-    from femcheck.usage import EXIT_FAIL, EXIT_PASS, UsageError, parse_levels
+    from femcheck.rendering import Section
+    from femcheck.usage import UsageError, parse_levels
 
     from .scenes import case_file_scene
 
@@ -137,6 +127,8 @@ def run_case_file(args: argparse.Namespace) -> int:
         scenes = [case_file_scene(path, level) for level in levels]
     except CaseError as error:
         raise UsageError(str(error)) from None
+    if args.modes < 1:
+        raise UsageError(f"--modes must be at least 1, got {args.modes}")
     frameworks = _frameworks(args)
     missing = _left_out(frameworks)
     matrices = pd.concat([matrix_comparison(_peak_problem(scene), scene.damping or (20.0, 0.35),
@@ -146,13 +138,9 @@ def run_case_file(args: argparse.Namespace) -> int:
         trajectories = trajectory_comparison(tuple(scenes), frameworks)
     except FloatingPointError as error:  # the oracle's own integration diverged: the input
         raise UsageError(f"{path}: dynamics.dt: {error}") from None
-    if args.modes < 1:
-        raise UsageError(f"--modes must be at least 1, got {args.modes}")
     frequencies_ = frequency_table(levels, frameworks, args.modes, case="mesh_file",
                                    params={"path": str(path.resolve()), "time": 0.0})
     disagreements = int((~trajectories["agrees"]).sum() + (~frequencies_["agrees"]).sum())
-    verdict = ("PASS: every framework agrees with the oracle" if not disagreements
-               else f"FAIL: {disagreements} comparisons beyond their tolerance")
     first = scenes[0]
     loads = ("its loads vary in time (fields of x and t): every framework assembles the same "
              f"nodal fields at each step, through {first.loads_in_time.rank} load "
@@ -160,7 +148,7 @@ def run_case_file(args: argparse.Namespace) -> int:
              if first.loads_in_time is not None else "its loads are constant in time")
     title = f"{TITLE}: {path.name}"
     sections = [
-        Section("", [Verdict(verdict, failed=bool(disagreements)),
+        Section("", [_verdict(disagreements),
                      f"{first.method}, {first.mass} mass, dt = {first.dt:g}, "
                      f"{first.n_steps} steps (t_end = {first.t_end:g}), damping "
                      f"{first.damping or 'none'}; {loads}."]
@@ -174,13 +162,34 @@ def run_case_file(args: argparse.Namespace) -> int:
         Section(f"Natural frequencies of {path.name} (consistent mass, each framework's own "
                 "eigen solution)", [frequencies_]),
     ]
+    return _write_report(args, title, sections, {"matrices": matrices}, trajectories,
+                         frequencies_, first.name, disagreements)
+
+
+def _verdict(disagreements: int):
+    """The report's first line: PASS, or FAIL with the number of comparisons that failed."""
+    from femcheck.rendering import Verdict
+
+    return Verdict("PASS: every framework agrees with the oracle" if not disagreements
+                   else f"FAIL: {disagreements} comparisons beyond their tolerance",
+                   failed=bool(disagreements))
+
+
+def _write_report(args: argparse.Namespace, title: str, sections: list,
+                  tables: dict[str, pd.DataFrame], trajectories: pd.DataFrame,
+                  frequencies_: pd.DataFrame, case: str, disagreements: int) -> int:
+    """Print the page, write it with its CSV tables (``tables`` beside the trajectories and
+    frequencies, by file stem) and junit.xml; the exit status (1 on a disagreement)."""
+    from femcheck.rendering import render_markdown, write_page
+    from femcheck.usage import EXIT_FAIL, EXIT_PASS
+
     print(render_markdown(title, sections))
     folder = args.report_dir or Path("reports") / time.strftime("dynamics-%Y%m%d-%H%M%S")
     write_page(folder, title, sections)
-    matrices.to_csv(folder / "matrices.csv", index=False)
-    trajectories.to_csv(folder / "trajectories.csv", index=False)
-    frequencies_.to_csv(folder / "frequencies.csv", index=False)
-    write_dynamics_junit(trajectories, frequencies_, folder / "junit.xml", case=first.name)
+    tables = {**tables, "trajectories": trajectories, "frequencies": frequencies_}
+    for stem, table in tables.items():
+        table.to_csv(folder / f"{stem}.csv", index=False)
+    write_dynamics_junit(trajectories, frequencies_, folder / "junit.xml", case=case)
     print(f"\nreport: {folder / 'index.html'}")
     return EXIT_FAIL if disagreements else EXIT_PASS
 
