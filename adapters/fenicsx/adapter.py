@@ -14,7 +14,10 @@ The mesh reaches dolfinx one of two ways (``Solution.extra["mesh"]`` says which)
   Problem's coordinates. Option "native_mesh": True, False or "auto" (native from
   NATIVE_MESH_MIN_DOFS dofs when the Problem allows it).
 
-The displacement and reactions are gathered to rank 0 in the Problem's node order.
+Either way the cells are split among the ranks in slabs across the mesh's longest axis
+(fenicsx/partition.py; option "partitioner": "slabs" or "scotch", dolfinx's PT-SCOTCH),
+without ghost cells. The displacement and reactions are gathered to rank 0 in the
+Problem's node order.
 Solvers: MUMPS (PETSc LU if MUMPS is missing) or CG + GAMG with the rigid-body
 near-null space and the GAMG_OPTIONS below; "auto" picks by size (Adapter.choose_solver).
 """
@@ -107,10 +110,13 @@ class FenicsxRun:
         from . import compat
 
         recipe = native_recipe(self.problem, self.options.get("native_mesh", "auto"))
+        partitioner = cell_partitioner(self.problem, self.options.get("partitioner", "slabs"),
+                                       self.comm)
+        self.partitioner = "scotch" if partitioner is None else "slabs"  # the one used
         if recipe is None:
-            self.source = ArrayMesh(self.problem, self.comm)
+            self.source = ArrayMesh(self.problem, self.comm, partitioner)
         else:
-            self.source = NativeBox(self.problem, recipe, self.comm)
+            self.source = NativeBox(self.problem, recipe, self.comm, partitioner)
         source = self.source
         self.mesh, self.V, self.node_of_dof = source.mesh, source.V, source.node_of_dof
         self.n_owned = compat.owned_dof_blocks(self.V)
@@ -315,6 +321,7 @@ class FenicsxRun:
             strain_energy=float(strain_energy), external_work=float(external_work),
             solver=info, n_dofs=self.problem.n_dofs, n_ranks=self.comm.size,
             versions=compat.versions(), extra={"mesh": self.source.kind,
+                                               "partitioner": self.partitioner,
                                                "ksp_setup_seconds": self.ksp_setup_seconds},
         )
         if isinstance(self.source, NativeBox):  # probes located by their points, natively
@@ -331,14 +338,14 @@ class ArrayMesh:
 
     kind = "arrays"
 
-    def __init__(self, problem: Problem, comm):
+    def __init__(self, problem: Problem, comm, partitioner=None):
         from . import compat
 
         self.problem, dim = problem, problem.dim
         on_root = comm.rank == 0
         cells = problem.mesh.cells if on_root else np.zeros((0, dim + 1), dtype=np.int64)
         points = problem.mesh.points if on_root else np.zeros((0, dim))
-        self.mesh = compat.create_mesh(comm, cells, points)
+        self.mesh = compat.create_mesh(comm, cells, points, partitioner)
         self.V = compat.vector_p1_space(self.mesh)
         self.node_of_dof = compat.dof_to_input_node(self.V)
         self._facet_nodes = None
@@ -363,11 +370,12 @@ class NativeBox:
 
     kind = "native"
 
-    def __init__(self, problem: Problem, recipe, comm):
+    def __init__(self, problem: Problem, recipe, comm, partitioner=None):
         from . import compat
 
         self.problem, self.recipe = problem, recipe
-        self.mesh = compat.create_box(comm, recipe.lower, recipe.upper, recipe.counts)
+        self.mesh = compat.create_box(comm, recipe.lower, recipe.upper, recipe.counts,
+                                      partitioner)
         self.V = compat.vector_p1_space(self.mesh)
         coordinates = compat.dof_coordinates(self.V)[:, : problem.dim]
         self.node_of_dof = recipe.node_index(coordinates)
@@ -435,6 +443,19 @@ def native_recipe(problem: Problem, option):
             raise ValueError(f"fenicsx: native_mesh for {problem.name!r} impossible: {why}")
         return recipe
     return recipe if not why and problem.n_dofs >= NATIVE_MESH_MIN_DOFS else None
+
+
+def cell_partitioner(problem: Problem, option, comm):
+    """The cell partitioner for option "partitioner": "slabs" (the default: equal slabs
+    across the longest axis, fenicsx/partition.py) or "scotch" (dolfinx's PT-SCOTCH;
+    also what "slabs" falls back to where it cannot be used, see compat.cell_partitioner)."""
+    from . import compat
+
+    if option not in ("slabs", "scotch"):
+        raise ValueError(f"fenicsx: option partitioner = {option!r}; choose 'slabs' or 'scotch'")
+    if option == "scotch":
+        return None
+    return compat.cell_partitioner(comm, problem.mesh.points, problem.mesh.cells)
 
 
 def gamg_options() -> dict:

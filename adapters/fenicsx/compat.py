@@ -35,8 +35,12 @@ def jit_keywords() -> dict:
     return {"jit_options": options} if VERSION >= (0, 6) else {"jit_params": options}
 
 
-def create_mesh(comm, cells: np.ndarray, points: np.ndarray):
-    """A P1 simplex mesh from arrays; only rank 0 needs to pass them (others pass empty)."""
+def create_mesh(comm, cells: np.ndarray, points: np.ndarray, partitioner=None):
+    """A P1 simplex mesh from arrays; only rank 0 needs to pass them (others pass empty).
+
+    No ghost cells (``GhostMode.none``): P1 assembly needs none, and the mesh is built
+    faster without them. ``partitioner``: from ``cell_partitioner``, or None for dolfinx's.
+    """
     gdim = points.shape[1]
     cell_name = CELL_NAMES[(gdim, cells.shape[1])]
     if NEW_API:
@@ -46,18 +50,54 @@ def create_mesh(comm, cells: np.ndarray, points: np.ndarray):
     else:
         cell = ufl.Cell(cell_name, geometric_dimension=gdim)
         domain = ufl.Mesh(ufl.VectorElement("Lagrange", cell, 1))
-    return dolfinx.mesh.create_mesh(comm, cells.astype(np.int64), points, domain)
+    return dolfinx.mesh.create_mesh(comm, cells.astype(np.int64), points, domain,
+                                    **_partition_keywords(partitioner))
 
 
-def create_box(comm, lower, upper, counts):
+def create_box(comm, lower, upper, counts, partitioner=None):
     """dolfinx's own tetrahedral box mesh (every rank calls it; dolfinx distributes it).
 
     0.5.2 splits each cube into the six Kuhn tets, numbering nodes x fastest; the adapter
     checks every node's coordinates against the Problem's, tests/test_scale.py the tets.
+    Ghost cells and ``partitioner`` as for ``create_mesh``.
     """
     corners = [np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)]
     return dolfinx.mesh.create_box(comm, corners, [int(n) for n in counts],
-                                   cell_type=dolfinx.mesh.CellType.tetrahedron)
+                                   cell_type=dolfinx.mesh.CellType.tetrahedron,
+                                   **_partition_keywords(partitioner))
+
+
+def _partition_keywords(partitioner) -> dict:
+    keywords = {"ghost_mode": dolfinx.mesh.GhostMode.none}
+    if partitioner is not None:
+        keywords["partitioner"] = partitioner
+    return keywords
+
+
+def cell_partitioner(comm, points: np.ndarray, cells: np.ndarray):
+    """A cell partitioner of slabs (fenicsx/partition.py) for the mesh of these arrays, in
+    the signature ``create_mesh`` and ``create_box`` take; None (dolfinx's PT-SCOTCH) on
+    one rank, when a slab would hold no cell, or on dolfinx ≥ 0.6, whose partitioner
+    signature differs (not written: it could not be run here).
+
+    The cells it is handed are rows of node indices into ``points``: the Problem's arrays,
+    or ``create_box``'s, whose nodes are numbered as the Problem's (x fastest).
+    """
+    from . import partition
+
+    if comm.size == 1 or VERSION >= (0, 6):
+        return None
+    slabs = partition.SlabPartition.of(points, cells, comm.size)
+    if slabs is None:
+        return None
+
+    def slab_partitioner(_comm, n_parts, tdim, local_cells, _ghost_mode):
+        from dolfinx.cpp.graph import AdjacencyList_int32
+
+        local = np.asarray(local_cells.array).reshape(-1, tdim + 1)
+        return AdjacencyList_int32(*slabs.destinations(points, local))
+
+    return slab_partitioner
 
 
 def boundary_facets_on_plane(mesh, axis: int, value: float, tol: float) -> np.ndarray:
@@ -155,9 +195,18 @@ def form(ufl_form):
 
 
 def assemble_matrix(a, bcs=()):
-    A = dolfinx.fem.petsc.assemble_matrix(a, bcs=list(bcs))
+    """The assembled matrix of ``a`` (Dirichlet rows and columns of ``bcs`` replaced by the
+    identity), as AIJ with the space's block size.
+
+    Assembled as block AIJ, then converted: into AIJ, dolfinx's blocked insertion went
+    one scalar row at a time, 5.4 s against 1.4 s (+ 0.7 s converting) for K at 1e6 dofs
+    on 2 ranks; GAMG takes AIJ only. The same entries: bitwise in serial, under MPI the
+    shared rows' contributions summed in another order (docs/decisions.md).
+    """
+    A = dolfinx.fem.petsc.create_matrix(a, "baij")
+    dolfinx.fem.petsc.assemble_matrix(A, a, bcs=list(bcs))
     A.assemble()
-    return A
+    return A.convert("aij")  # in place (petsc4py's default): the BAIJ copy is freed
 
 
 def assemble_vector(L):
