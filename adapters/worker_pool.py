@@ -45,6 +45,7 @@ from .isolation import (
 )
 
 POLL_SECONDS = 0.05  # how often a waiting harness looks whether its worker is still alive
+QUIT_GRACE_SECONDS = 2.0  # for an idle worker to exit on the end-of-jobs line (0.25 s measured)
 
 
 class WorkerGone(Exception):
@@ -168,9 +169,18 @@ class WarmWorker:
             elif not self.alive:
                 return False
 
-    def close(self) -> None:
-        """Kill the worker's process group (mpirun and its ranks) and remove its folder."""
-        kill_group(self.process)
+    def close(self, gracefully: bool = False) -> None:
+        """End the worker and remove its folder: ``gracefully`` (an idle worker) by the
+        end-of-jobs line, which it answers by exiting (mpirun with its ranks, 0.25 s
+        against 1.1 s for SIGTERM), else, or if it has not exited within
+        QUIT_GRACE_SECONDS, by killing its process group."""
+        if gracefully and self.alive:
+            try:
+                os.write(self._jobs, b"\n")
+                self.process.wait(timeout=QUIT_GRACE_SECONDS)
+            except (OSError, subprocess.TimeoutExpired):
+                pass
+        kill_group(self.process)  # returns at once when the group has exited
         for descriptor in (self._jobs, self._done):
             try:
                 os.close(descriptor)
@@ -271,10 +281,13 @@ class WorkerPool:
         """End every worker, busy ones included (their waiting runs see them die)."""
         with self._lock:
             self.closed = True
-            workers = [w for group in self._idle.values() for w in group] + list(self._busy)
+            idle = [w for group in self._idle.values() for w in group]
+            busy = list(self._busy)
             self._idle.clear()
-        for worker in workers:
+        for worker in busy:  # first: a run waiting on one sees it die at once
             worker.close()
+        for worker in idle:
+            worker.close(gracefully=True)
 
     def __enter__(self) -> WorkerPool:
         return self

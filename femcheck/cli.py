@@ -275,7 +275,12 @@ def command_run(args: argparse.Namespace) -> int:
     from femcheck import cases
     from femcheck.adapters import ADAPTERS
     from femcheck.harness import run_suite
-    from femcheck.runner import Selection, check_case_labels, probe_availability
+    from femcheck.runner import (
+        Selection,
+        check_case_labels,
+        prewarmed_backend,
+        probe_availability,
+    )
 
     try:
         case_names = split_list(args.cases, "--cases")
@@ -329,15 +334,21 @@ def command_run(args: argparse.Namespace) -> int:
         raise UsageError(str(error)) from None
     # while the Problems are built and validated
     probes_answered = probe_availability(adapter_names, jobs)
-    built = check_problems_build(case_names, levels, params, args.case_file)
-    built |= check_factories_build(args.problem, levels, params)
-    check_user_adapters_import(adapter_names, args.timeout)
-    probes_answered()
-    report_dir = args.report_dir or Path("reports") / time.strftime("%Y%m%d-%H%M%S")
-    result, index = run_suite(selection, report_dir=report_dir, cache_dir=args.cache_dir,
-                              baseline_dir=args.baseline_dir, use_cache=not args.no_cache,
-                              update_baselines=args.update_baselines, quiet=args.quiet,
-                              fit_levels=args.fit_levels, built=built, started_at=started)
+    backend = prewarmed_backend(selection, use_cache=not args.no_cache)
+    try:
+        built = check_problems_build(case_names, levels, params, args.case_file)
+        built |= check_factories_build(args.problem, levels, params)
+        check_user_adapters_import(adapter_names, args.timeout)
+        probes_answered()
+        report_dir = args.report_dir or Path("reports") / time.strftime("%Y%m%d-%H%M%S")
+        result, index = run_suite(selection, report_dir=report_dir, cache_dir=args.cache_dir,
+                                  baseline_dir=args.baseline_dir, use_cache=not args.no_cache,
+                                  update_baselines=args.update_baselines, quiet=args.quiet,
+                                  fit_levels=args.fit_levels, built=built, started_at=started,
+                                  backend=backend)
+    finally:  # a usage error before the run: the prewarmed worker goes (closing twice is a no-op)
+        if backend is not None:
+            backend.close()
     from femcheck.run_report import verdict_line
 
     failed = result.failures

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import importlib
+import importlib.metadata
 import os
 import platform
 import subprocess
@@ -12,39 +12,23 @@ from pathlib import Path
 REPOSITORY = Path(__file__).resolve().parent.parent
 
 
-def _version(module: str) -> str:
-    try:
-        mod = importlib.import_module(module)
-    except Exception as error:  # a missing or broken framework is a fact to report
-        return f"unavailable ({type(error).__name__})"
-    return str(getattr(mod, "__version__", "unknown"))
-
-
-def petsc_version() -> str:
-    try:
-        from petsc4py import PETSc
-    except Exception as error:
-        return f"unavailable ({type(error).__name__})"
-    major, minor, patch = PETSc.Sys.getVersion()
-    return f"{major}.{minor}.{patch}"
+#: (the report's name, the distribution whose metadata gives its version)
+LIBRARIES = (("numpy", "numpy"), ("scipy", "scipy"), ("scikit-fem", "scikit-fem"),
+             ("pyamg", "pyamg"), ("meshio", "meshio"), ("pandas", "pandas"),
+             ("matplotlib", "matplotlib"), ("dolfinx", "fenics-dolfinx"),
+             ("petsc4py", "petsc4py"))
 
 
 def library_versions() -> dict[str, str]:
-    """Versions of the libraries femcheck and its frameworks rest on."""
-    versions = {
-        name: _version(module)
-        for name, module in [
-            ("numpy", "numpy"),
-            ("scipy", "scipy"),
-            ("scikit-fem", "skfem"),
-            ("pyamg", "pyamg"),
-            ("meshio", "meshio"),
-            ("pandas", "pandas"),
-            ("matplotlib", "matplotlib"),
-            ("dolfinx", "dolfinx"),
-        ]
-    }
-    versions["petsc"] = petsc_version()
+    """Versions of the libraries femcheck and its frameworks rest on, from their installed
+    metadata: nothing is imported (importing them took 1.4 s of CPU beside the solves).
+    Each Solution records the versions its framework reports itself (PETSc's among them)."""
+    versions = {}
+    for name, distribution in LIBRARIES:
+        try:
+            versions[name] = importlib.metadata.version(distribution)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = "not installed"
     return versions
 
 

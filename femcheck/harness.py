@@ -197,6 +197,7 @@ def run_suite(
     built: Mapping[str, Problem] | None = None,
     analyse_while_solving: bool = True,
     started_at: float | None = None,
+    backend=None,
 ) -> tuple[RunResult, Path]:
     """Run ``selection`` end to end and write the report; returns (result, index.md).
 
@@ -213,17 +214,14 @@ def run_suite(
     case's plots on its levels alone).
     ``started_at``: the ``time.perf_counter()`` the caller's run began at (the CLI's, before
     it built and validated the Problems), so that the run's wall time counts that too.
+    ``backend``: the solves' backend opened already (``runner.prewarmed_backend``), which
+    the run closes as it closes its own.
     """
     from femcheck.contracts.checks import DEFAULT_BASELINE_DIR
     from femcheck.published_checks import published_checks
     from femcheck.verdict import evaluate_checks
 
     started = time.perf_counter() if started_at is None else started_at
-    # the library versions import every framework (13 s of a cold run's analysis once):
-    # read in a thread while the children solve, the parent mostly waiting on them
-    versions_reader = ThreadPoolExecutor(1, thread_name_prefix="femcheck-versions")
-    versions_read = versions_reader.submit(environment.library_versions)
-    versions_reader.shutdown(wait=False)
     cache = (ResultCache(cache_dir, enabled=use_cache) if cache_dir
              else ResultCache(enabled=use_cache))
     check_baseline_folder(Path(baseline_dir or DEFAULT_BASELINE_DIR))  # before anything is solved
@@ -277,7 +275,7 @@ def run_suite(
 
     try:
         runs = solve_all(selection, cache, progress, built,
-                         level_solved if analyse_while_solving else None)
+                         level_solved if analyse_while_solving else None, backend)
         phase("solve")
         rows = [row for run in runs for row in (analysed.pop(id(run)).result()
                                                  if id(run) in analysed else analyse_level(run))]
@@ -290,7 +288,7 @@ def run_suite(
         checks += published_checks(runs, [row.as_flat_dict() for row in rows], convergence)
         diagnose_differences(runs, rows, checks)
         phase("checks and diagnosis")
-        versions = versions_read.result()
+        versions = environment.library_versions()
         env = ({"femcheck": environment.femcheck_version(), "command": shlex.join(sys.argv)}
                | environment.machine() | {f"version {k}": v for k, v in versions.items()})
         duration = time.perf_counter() - started

@@ -199,6 +199,7 @@ def solve_all(
     progress: Callable[[str], None] = lambda message: None,
     built: Mapping[str, Problem] | None = None,
     on_solved: Callable[[CaseLevel], None] | None = None,
+    backend=None,
 ) -> list[CaseLevel]:
     """Solve every (case, level, adapter) of the selection; never raises for one of them.
 
@@ -211,7 +212,8 @@ def solve_all(
     ``built`` holds Problems built already (by ``spec_key``: the CLI validates the coarsest
     levels and case files before the run), which are not built again. ``on_solved(run)`` is
     called here, once per case level, as soon as every adapter's Solution of it is in (so
-    the harness can analyse it while later levels are solved).
+    the harness can analyse it while later levels are solved). ``backend``: one opened
+    already (``prewarmed_backend``); like its own, it is closed here.
     """
     from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
@@ -219,7 +221,8 @@ def solve_all(
     from femcheck.backends import RunSlots, open_backend
 
     get_adapter = guarded_adapters(selection.timeout)  # a user's adapter is only met in children
-    backend = open_backend(selection.workers, selection.scheduler, selection.jobs)
+    if backend is None:
+        backend = open_backend(selection.workers, selection.scheduler, selection.jobs)
     slots = RunSlots(selection.jobs)
 
     def isolated(name, spec, options, timeout, n_ranks, problem=None):
@@ -292,6 +295,25 @@ def solve_all(
         backend.close()  # ends every worker, running ones included (Ctrl-C, SIGTERM)
         executor.shutdown(wait=True, cancel_futures=True)
     return runs
+
+
+def prewarmed_backend(selection: Selection, use_cache: bool):
+    """The warm worker pool with the first solve's worker already starting, when every run
+    will solve (no cache) on warm workers here; else None (``solve_all`` opens its own).
+
+    Started before the CLI builds and validates the Problems, the worker imports its
+    framework meanwhile instead of after (about a second at 1e6 dofs on 2 ranks). With
+    the cache on, the first run may be a hit, and the worker would be started for nothing.
+    """
+    from femcheck.adapters import ADAPTERS
+    from femcheck.backends import open_backend
+
+    first = selection.adapters[0] if selection.adapters else ""
+    if use_cache or selection.scheduler or selection.workers != "warm" or first not in ADAPTERS:
+        return None
+    backend = open_backend(selection.workers, None, selection.jobs)
+    backend.prepare(first, selection.n_ranks if "mpi" in ADAPTERS[first].capabilities else 1)
+    return backend
 
 
 def probe_availability(names: list[str], jobs: int) -> Callable[[], None]:
