@@ -106,8 +106,49 @@ def test_a_large_mesh_is_written_stored_with_the_same_arrays(nodal, tmp_path, mo
         np.testing.assert_array_equal(stored[key], npz[key])
     assert 'compressor=' not in (tmp_path / "square_L1.vtu").read_text(errors="ignore")[:2000]
     assert 'compressor=' in (nodal / "square_L1.vtu").read_text(errors="ignore")[:2000]
-    np.testing.assert_array_equal(meshio.read(tmp_path / "square_L1.vtu").point_data["u_skfem"],
+    # the large mesh's VTU is appended raw (femcheck.run_report.vtu), read by meshio
+    assert 'encoding="raw"' in (tmp_path / "square_L1.vtu").read_text(errors="ignore")[:4000]
+    raw = meshio.read(tmp_path / "square_L1.vtu")
+    np.testing.assert_array_equal(raw.point_data["u_skfem"],
                                   nodal_output._as_3d(npz["displacement"]))
+    np.testing.assert_array_equal(raw.points, nodal_output._as_3d(npz["points"]))
+    np.testing.assert_array_equal(raw.cells_dict["triangle"], npz["cells"])
+    np.testing.assert_array_equal(raw.cell_data["von_mises_skfem"][0], npz["element_von_mises"])
+    np.testing.assert_array_equal(raw.cell_data["stress_skfem"][0][:, 0],
+                                  npz["element_stress"][:, 0])
+
+
+def test_a_raw_vtu_reads_back_as_meshio_reads_its_own(tmp_path):
+    """write_vtu against meshio's writer, both read by meshio: the same points, cells and
+    arrays, bit for bit (tetrahedra, vectors, tensors, scalars; Int32 and Int64 cells)."""
+    import meshio
+
+    from femcheck.run_report.vtu import write_vtu
+
+    mesh = cases.build("cantilever3d", 0).mesh
+    rng = np.random.default_rng(1)
+    point_data = {"u": rng.random((mesh.n_nodes, 3)), "s": rng.random(mesh.n_nodes)}
+    cell_data = {"stress": rng.random((mesh.n_cells, 6)), "vm": rng.random(mesh.n_cells)}
+    for cells in (mesh.cells.astype(np.int32), mesh.cells.astype(np.int64)):
+        write_vtu(tmp_path / "raw.vtu", mesh.points, "tetra", cells, point_data, cell_data)
+        meshio.Mesh(mesh.points, [("tetra", cells)], point_data=point_data,
+                    cell_data={k: [v] for k, v in cell_data.items()}).write(tmp_path / "m.vtu")
+        raw, own = meshio.read(tmp_path / "raw.vtu"), meshio.read(tmp_path / "m.vtu")
+        np.testing.assert_array_equal(raw.points, own.points)
+        np.testing.assert_array_equal(raw.cells_dict["tetra"], own.cells_dict["tetra"])
+        for name in point_data:
+            np.testing.assert_array_equal(raw.point_data[name], own.point_data[name])
+        for name in cell_data:
+            np.testing.assert_array_equal(raw.cell_data[name][0], own.cell_data[name][0])
+
+
+def test_a_raw_vtu_refuses_an_array_vtk_cannot_hold(tmp_path):
+    from femcheck.run_report.vtu import write_vtu
+
+    mesh = cases.build("cantilever3d", 0).mesh
+    with pytest.raises(TypeError, match="'flags'.*complex128"):
+        write_vtu(tmp_path / "raw.vtu", mesh.points, "tetra", mesh.cells,
+                  {"flags": np.zeros(mesh.n_nodes, dtype=complex)}, {})
 
 
 @pytest.mark.parametrize("name, params", [("square", {}), ("cantilever", {"plane": "stress"}),

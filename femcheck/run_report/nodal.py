@@ -1,5 +1,5 @@
 """The nodal output of a run: each adapter's displacement as NPZ, and one VTU per case and
-level (meshio) with every adapter's field and its difference to the oracle, for ParaView;
+level (meshio, or for a large mesh femcheck.run_report.vtu) with every adapter's field and its difference to the oracle, for ParaView;
 with each the strains and stresses the harness derives from it (femcheck.strain_stress).
 Meshes from LARGE_MESH_NODES nodes are written uncompressed: zlib was most of the report's
 time at a million dofs (docs/decisions.md).
@@ -13,6 +13,7 @@ import numpy as np
 
 from femcheck.oracle import ORACLE
 from femcheck.runner import CaseLevel, RunResult, file_name_safe
+from femcheck.run_report.vtu import write_vtu
 from femcheck.strain_stress import (
     ElementGeometry,
     field_arrays,
@@ -73,9 +74,12 @@ def write_nodal_level(run: CaseLevel, folder: Path) -> None:
         # Int32 connectivity and offsets (VTK's own id type below 2^31 nodes): 15% of the
         # VTU's bytes and ~20% of its writing time at 1e6 dofs, the same node numbers
         cells = mesh.cells.astype(np.int32) if mesh.n_nodes < 2**31 else mesh.cells
-        meshio.Mesh(_as_3d(mesh.points), [(cell_type, cells)], point_data=point_data,
-                    cell_data=cell_data).write(folder / f"{stem}.vtu",
-                                               compression="zlib" if compressed else None)
+        if compressed:
+            meshio.Mesh(_as_3d(mesh.points), [(cell_type, cells)], point_data=point_data,
+                        cell_data=cell_data).write(folder / f"{stem}.vtu", compression="zlib")
+        else:  # large: the arrays appended raw, 15x faster than meshio's base64 (vtu.py)
+            write_vtu(folder / f"{stem}.vtu", _as_3d(mesh.points), cell_type, cells,
+                      point_data, {name: values[0] for name, values in cell_data.items()})
 
 
 def write_npz(path: Path, compressed: bool, **arrays: np.ndarray) -> None:
