@@ -45,7 +45,7 @@ from .isolation import (
 )
 
 POLL_SECONDS = 0.05  # how often a waiting harness looks whether its worker is still alive
-QUIT_GRACE_SECONDS = 2.0  # for an idle worker to exit on the end-of-jobs line (0.25 s measured)
+QUIT_GRACE_SECONDS = 5.0  # for an idle worker to exit on the end-of-jobs line (≤ 1.1 s measured)
 
 
 class WorkerGone(Exception):
@@ -169,16 +169,29 @@ class WarmWorker:
             elif not self.alive:
                 return False
 
-    def close(self, gracefully: bool = False) -> None:
+    def close(self, gracefully: bool = False, wait: bool = True) -> None:
         """End the worker and remove its folder: ``gracefully`` (an idle worker) by the
-        end-of-jobs line, which it answers by exiting (mpirun with its ranks, 0.25 s
-        against 1.1 s for SIGTERM), else, or if it has not exited within
-        QUIT_GRACE_SECONDS, by killing its process group."""
+        end-of-jobs line, which it answers by exiting (mpirun with its ranks: 0.25 s, or
+        1.1 s after a 1e6-dof job, freeing its memory), else, or if it has not exited
+        within QUIT_GRACE_SECONDS, by killing its process group. ``wait=False`` (graceful
+        only): return at once, the worker reaped by a thread of its own."""
         if gracefully and self.alive:
             try:
                 os.write(self._jobs, b"\n")
+            except OSError:
+                gracefully = False
+        else:
+            gracefully = False
+        if gracefully and not wait:
+            threading.Thread(target=self._reap, args=(True,), name="femcheck-worker-reaper").start()
+            return
+        self._reap(gracefully)
+
+    def _reap(self, gracefully: bool) -> None:
+        if gracefully:
+            try:
                 self.process.wait(timeout=QUIT_GRACE_SECONDS)
-            except (OSError, subprocess.TimeoutExpired):
+            except subprocess.TimeoutExpired:
                 pass
         kill_group(self.process)  # returns at once when the group has exited
         for descriptor in (self._jobs, self._done):
@@ -277,8 +290,10 @@ class WorkerPool:
                 return
         worker.close()
 
-    def close(self) -> None:
-        """End every worker, busy ones included (their waiting runs see them die)."""
+    def close(self, wait: bool = True) -> None:
+        """End every worker, busy ones included (their waiting runs see them die); with
+        ``wait=False`` the idle ones exit while the caller goes on (the end of a run:
+        its report is written meanwhile)."""
         with self._lock:
             self.closed = True
             idle = [w for group in self._idle.values() for w in group]
@@ -287,7 +302,7 @@ class WorkerPool:
         for worker in busy:  # first: a run waiting on one sees it die at once
             worker.close()
         for worker in idle:
-            worker.close(gracefully=True)
+            worker.close(gracefully=True, wait=wait)
 
     def __enter__(self) -> WorkerPool:
         return self

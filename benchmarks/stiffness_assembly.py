@@ -12,7 +12,8 @@ arrays (E = 1, ν = 0.3). Each time is the median of ``repeats`` runs:
 - scikit-fem: ``asm(linear_elasticity(λ, μ), basis)`` (building MeshTet + Basis is timed
   apart as its setup; one run of asm is not repeated more than ``repeats`` times);
 - dolfinx: ``dolfinx.fem.petsc.assemble_matrix`` of the UFL form + ``A.assemble()``, into a
-  new matrix (sparsity included) and into the existing one; the form's JIT compilation
+  new matrix (sparsity included) and into the existing one, and the FEniCSx adapter's
+  route (``compat.assemble_matrix``: a new block-AIJ matrix converted to AIJ); the form's JIT compilation
   (cached in .cache/fenicsx) and the mesh/space construction are timed apart, once each,
   after which one warm-up assembly runs.
 
@@ -160,9 +161,13 @@ def dolfinx_assembly(mesh: Mesh, repeats: int, n_create_box: int | None = None) 
         return A
 
     existing, existing_runs, A = median_seconds(into_existing, repeats)
+    # the FEniCSx adapter's route: into block AIJ, converted to AIJ (compat.assemble_matrix)
+    blocked, blocked_runs, B = median_seconds(lambda: compat.assemble_matrix(a), repeats)
+    B.axpy(-1.0, A, structure=PETSc.Mat.Structure.DIFFERENT_NONZERO_PATTERN)
     return {"setup": setup, "compile": compile_seconds, "new": (seconds, runs),
-            "existing": (existing, existing_runs), "frobenius": A.norm(PETSc.NormType.FROBENIUS),
-            "nnz": int(A.getInfo()["nz_used"])}
+            "existing": (existing, existing_runs), "blocked": (blocked, blocked_runs),
+            "blocked_difference": B.norm(PETSc.NormType.FROBENIUS),
+            "frobenius": A.norm(PETSc.NormType.FROBENIUS), "nnz": int(A.getInfo()["nz_used"])}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -194,7 +199,8 @@ def main(argv: list[str] | None = None) -> None:
         rows.append(("scikit-fem asm(linear_elasticity)", results["skfem"]["asm"]))
     if "dolfinx" in results:
         rows += [("dolfinx assemble_matrix, new matrix", results["dolfinx"]["new"]),
-                 ("dolfinx assemble_matrix, existing matrix", results["dolfinx"]["existing"])]
+                 ("dolfinx assemble_matrix, existing matrix", results["dolfinx"]["existing"]),
+                 ("dolfinx new BAIJ matrix → AIJ (the adapter's)", results["dolfinx"]["blocked"])]
     reference_seconds = results["dolfinx"]["new"][0] if "dolfinx" in results else None
     print(f"\n{'assembly of K':44s} {'median s':>9s} {'/ dolfinx new':>14s}   runs (s)")
     for name, (seconds, runs) in rows:
@@ -233,7 +239,9 @@ def main(argv: list[str] | None = None) -> None:
         frobenius = spla.norm(K)
         print(f"  dolfinx nnz = {results['dolfinx']['nnz']}, ‖K‖_F: oracle {frobenius:.12e}, "
               f"dolfinx {results['dolfinx']['frobenius']:.12e} (relative difference "
-              f"{abs(frobenius - results['dolfinx']['frobenius']) / frobenius:.1e})")
+              f"{abs(frobenius - results['dolfinx']['frobenius']) / frobenius:.1e}); "
+              f"the adapter's BAIJ → AIJ matrix differs from it by "
+              f"{results['dolfinx']['blocked_difference'] / frobenius:.1e} of ‖K‖_F")
 
 
 if __name__ == "__main__":

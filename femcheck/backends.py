@@ -135,8 +135,9 @@ class DaskBackend:
             return failed(adapter, case, level,
                           f"Dask task failed: {type(error).__name__}: {error}")
 
-    def close(self) -> None:
-        """Cancel what is still queued or running, then end the client (and LocalCluster)."""
+    def close(self, wait: bool = True) -> None:
+        """Cancel what is still queued or running, then end the client (and LocalCluster);
+        ``wait`` is the pool's (the cluster is always ended before returning)."""
         with self._lock:
             pending = list(self._futures)
         with contextlib.suppress(Exception):

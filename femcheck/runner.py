@@ -257,6 +257,7 @@ def solve_all(
             on_solved(run)
             announced += 1
 
+    finished = False
     try:
         probe_availability(selection.adapters, selection.jobs)()
         for case, level, spec in planned_runs(selection):
@@ -291,8 +292,11 @@ def solve_all(
         while pending:
             collect(timeout=None)
         collect(timeout=0)  # the last levels, when nothing was left to wait for
+        finished = True
     finally:
-        backend.close()  # ends every worker, running ones included (Ctrl-C, SIGTERM)
+        # ends every worker, running ones included (Ctrl-C, SIGTERM); after a finished
+        # run the idle ones exit while the report is written (1.1 s at 1e6 dofs)
+        backend.close(wait=not finished)
         executor.shutdown(wait=True, cancel_futures=True)
     return runs
 

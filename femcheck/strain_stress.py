@@ -14,6 +14,9 @@ force per unit area (FORMULATION §1), so u, ε and σ do not depend on it. In 1
 
 from __future__ import annotations
 
+import os
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -124,7 +127,14 @@ class ElementGeometry:
 
     @classmethod
     def of(cls, points: np.ndarray, cells: np.ndarray) -> "ElementGeometry":
-        gradients, measures = gradients_and_measures(points, cells)
+        dim, n_cells = points.shape[1], len(cells)
+        gradients = np.empty((dim, cells.shape[1], n_cells))
+        measures = np.empty(n_cells)
+
+        def on(chunk: slice) -> None:
+            gradients[..., chunk], measures[chunk] = gradients_and_measures(points, cells[chunk])
+
+        by_chunks(n_cells, on)
         return cls(cells, gradients, _spread(measures, cells, len(points)))
 
     def displacement_gradients(self, displacement: np.ndarray) -> np.ndarray:
@@ -133,16 +143,41 @@ class ElementGeometry:
         contiguous columns (the same values, ~5x faster than its einsum at 2e6 cells)."""
         dim, n_vertices = self.gradients.shape[:2]
         gradient = np.empty((len(self.cells), dim, dim))
-        vertices = [np.ascontiguousarray(self.cells[:, i]) for i in range(n_vertices)]
-        for p in range(dim):
-            column = np.ascontiguousarray(displacement[:, p])
-            at_vertex = [column[nodes] for nodes in vertices]
-            for q in range(dim):
-                total = at_vertex[0] * self.gradients[q, 0]
-                for i in range(1, n_vertices):
-                    total += at_vertex[i] * self.gradients[q, i]
-                gradient[:, p, q] = total
+        columns = [np.ascontiguousarray(displacement[:, p]) for p in range(dim)]
+
+        def on(chunk: slice) -> None:
+            vertices = [np.ascontiguousarray(self.cells[chunk, i]) for i in range(n_vertices)]
+            shape = self.gradients[:, :, chunk]
+            for p in range(dim):
+                at_vertex = [columns[p][nodes] for nodes in vertices]
+                for q in range(dim):
+                    total = at_vertex[0] * shape[q, 0]
+                    for i in range(1, n_vertices):
+                        total += at_vertex[i] * shape[q, i]
+                    gradient[chunk, p, q] = total
+
+        by_chunks(len(self.cells), on)
         return gradient
+
+
+#: from this many cells the per-element work is split between threads (numpy releases the
+#: GIL in its array loops): the gradients of 1.9e6 tets took 0.84-0.99 s in one thread,
+#: 0.45-0.57 s in two. Each element's values are computed alone, so the bits are the same.
+PARALLEL_MIN_CELLS = 200_000
+
+
+def by_chunks(n_cells: int, work: Callable[[slice], None]) -> None:
+    """``work(chunk)`` over consecutive slices covering range(n_cells): one per core side by
+    side from PARALLEL_MIN_CELLS cells, else a single one here."""
+    n_chunks = min(os.cpu_count() or 1, max(1, n_cells // PARALLEL_MIN_CELLS))
+    bounds = np.linspace(0, n_cells, n_chunks + 1).astype(int)
+    chunks = [slice(lo, hi) for lo, hi in zip(bounds[:-1], bounds[1:])]
+    if len(chunks) == 1:
+        work(chunks[0])
+        return
+    with ThreadPoolExecutor(len(chunks), thread_name_prefix="femcheck-elements") as pool:
+        for done in [pool.submit(work, chunk) for chunk in chunks]:
+            done.result()  # an error in a chunk is raised here
 
 
 @dataclass(frozen=True)
@@ -164,14 +199,24 @@ def strain_stress_fields(points: np.ndarray, cells: np.ndarray, displacement: np
     """Every strain and stress field the reports write, from a nodal displacement
     (``geometry``: the mesh's ``ElementGeometry``, when several fields share it)."""
     geometry = ElementGeometry.of(points, cells) if geometry is None else geometry
-    strain = strain_tensors(geometry.displacement_gradients(displacement), material)
-    stress = stress_tensors(strain, material)
-    # both averaged in one product (the weights built once; each column as on its own)
-    nodal = _averaged(geometry.spread, np.concatenate([strain, stress], axis=1))
+    gradient = geometry.displacement_gradients(displacement)
+    components = TENSOR_COMPONENTS[points.shape[1]]
+    n_cells, n_components = len(cells), len(components)
+    # strain | stress side by side: both averaged in one product (each column as alone)
+    element = np.empty((n_cells, 2 * n_components))
+    element_von_mises = np.empty(n_cells)
+
+    def on(chunk: slice) -> None:
+        element[chunk, :n_components] = strain_tensors(gradient[chunk], material)
+        element[chunk, n_components:] = stress_tensors(element[chunk, :n_components], material)
+        element_von_mises[chunk] = von_mises(element[chunk, n_components:])
+
+    by_chunks(n_cells, on)
+    nodal = _averaged(geometry.spread, element)
     nodal_strain, nodal_stress = np.split(nodal, 2, axis=1)
     return StrainStressFields(
-        components=TENSOR_COMPONENTS[points.shape[1]],
-        element_strain=strain, element_stress=stress, element_von_mises=von_mises(stress),
+        components=components, element_strain=element[:, :n_components],
+        element_stress=element[:, n_components:], element_von_mises=element_von_mises,
         nodal_strain=nodal_strain, nodal_stress=nodal_stress,
         nodal_von_mises=von_mises(nodal_stress),
     )

@@ -27,18 +27,20 @@ def test_slabs_cut_the_longest_axis_into_equal_counts():
         assert slabs.axis == 0
         owners = slabs.owners(mesh.points, mesh.cells)
         counts = np.bincount(owners, minlength=n_parts)
-        # ties at a cut (cells with one centroid x) may shift a few cells: at most one
-        # cube layer's 6 · 3 · 2 tets
+        # ties at a cut (the tets of one cube share their position) may shift a few
+        # cells: at most one cube layer's 6 · 3 · 2 tets
         assert counts.max() - counts.min() <= 36, counts
-        centroid_x = mesh.points[mesh.cells, 0].mean(axis=1)
+        middle_x = mesh.points[mesh.cells, 0].min(axis=1) + mesh.points[mesh.cells, 0].max(axis=1)
         for k in range(n_parts - 1):  # slabs do not interleave
-            assert centroid_x[owners == k].max() <= centroid_x[owners == k + 1].min()
+            assert middle_x[owners == k].max() <= middle_x[owners == k + 1].min()
 
 
-def test_slabs_refuse_more_parts_than_distinct_centroids():
-    mesh = box(1, 1, 1, (0.0, 0.0, 0.0), (1.0, 1.0, 1.0), pattern="kuhn")  # 6 tets
+def test_slabs_refuse_more_parts_than_distinct_positions():
+    # a cell's position is the middle of its extent along the axis: the 6 tets of a cube
+    # share it, so 2 cubes in a row give 2 positions
+    mesh = box(2, 1, 1, (0.0, 0.0, 0.0), (2.0, 1.0, 1.0), pattern="kuhn")
     assert SlabPartition.of(mesh.points, mesh.cells, 2) is not None
-    assert SlabPartition.of(mesh.points, mesh.cells, 50) is None
+    assert SlabPartition.of(mesh.points, mesh.cells, 3) is None
 
 
 def facet_neighbours(cells: np.ndarray) -> list[set[int]]:

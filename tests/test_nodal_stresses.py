@@ -188,3 +188,26 @@ def test_fields_from_a_shared_geometry_equal_the_oracles_formulas(name, params):
         scale = np.abs(stress).max()
         np.testing.assert_allclose(fields.element_stress, stress, rtol=1e-14, atol=1e-14 * scale)
         np.testing.assert_allclose(fields.nodal_stress, expected, rtol=1e-13, atol=1e-13 * scale)
+
+
+@pytest.mark.parametrize("name", ["cantilever3d", "square"])
+def test_fields_computed_in_chunks_side_by_side_are_the_same_bits(name, monkeypatch):
+    """From PARALLEL_MIN_CELLS cells the element geometry and fields are computed in
+    chunks, in threads: each element's values alone, so bit for bit those of one pass."""
+    from femcheck import strain_stress
+
+    problem = cases.build(name, 1)
+    mesh = problem.mesh
+    displacement = np.random.default_rng(3).random((mesh.n_nodes, mesh.dim))
+    fields = {}
+    for limit in (10**9, 7):  # one pass; then chunks of ≥ 7 cells, one per core
+        monkeypatch.setattr(strain_stress, "PARALLEL_MIN_CELLS", limit)
+        geometry = strain_stress.ElementGeometry.of(mesh.points, mesh.cells)
+        fields[limit] = (geometry, strain_stress.strain_stress_fields(
+            mesh.points, mesh.cells, displacement, problem.material, geometry))
+    (one_geometry, one), (chunked_geometry, chunked) = fields.values()
+    np.testing.assert_array_equal(chunked_geometry.gradients, one_geometry.gradients)
+    assert (chunked_geometry.spread != one_geometry.spread).nnz == 0
+    for field in ("element_strain", "element_stress", "element_von_mises", "nodal_strain",
+                  "nodal_stress", "nodal_von_mises"):
+        np.testing.assert_array_equal(getattr(chunked, field), getattr(one, field))

@@ -301,3 +301,29 @@ def test_a_run_holds_as_many_slots_as_ranks():
         assert slots.free == 0
     with pytest.raises(ValueError, match="at least 1"):
         RunSlots(0)
+
+
+@pytest.mark.parametrize("n_ranks", [1, pytest.param(2, marks=pytest.mark.fenicsx)])
+def test_an_idle_worker_ends_by_itself_when_the_run_is_over(n_ranks):
+    """At the end of a run the pool is closed without waiting (``wait=False``): its idle
+    workers are told that no job follows and exit on their own (code 0: not killed),
+    their folders removed; ``close()`` waits for that, and a busy worker is killed."""
+    adapter = "fenicsx" if n_ranks > 1 else "reference"
+    pool = WorkerPool()
+    solution = pool.solve(adapter, PLATE, {"solver": "direct"}, timeout=120, n_ranks=n_ranks)
+    assert solution.status == "ok", solution.reason
+    [worker] = [w for group in pool._idle.values() for w in group]
+    pool.close(wait=False)
+    deadline = time.monotonic() + 30
+    while worker.process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert worker.process.returncode == 0  # exited on the end-of-jobs line, not killed
+    deadline = time.monotonic() + 10  # the reaper thread removes the folder after the exit
+    while worker.folder.exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not worker.folder.exists()
+
+    with WorkerPool() as waited:  # __exit__ is close(): returns once the worker has exited
+        waited.solve(adapter, PLATE, {"solver": "direct"}, timeout=120, n_ranks=n_ranks)
+        [worker] = [w for group in waited._idle.values() for w in group]
+    assert worker.process.returncode == 0 and not worker.folder.exists()

@@ -3,8 +3,8 @@
 Debian's dolfinx 0.5.2 partitions with PT-SCOTCH only, through a distributed dual graph;
 both took about 1.8 s of the 4.9 s of ``create_box`` at 1e6 dofs on 2 ranks. Every rank
 holds the whole Problem, so each can cut by coordinates instead, with no communication:
-a cell's owner is the slab its centroid falls in, the cuts being quantiles of all the
-Problem's centroids. For the few ranks of one machine, on the elongated domains of the
+a cell's owner is the slab the middle of its extent along the axis falls in, the cuts
+being quantiles over all the Problem's cells. For the few ranks of one machine, on the elongated domains of the
 cases, slabs across the longest axis have near-minimal interfaces.
 
 dolfinx 0.5's ``create_mesh`` asks the partitioner for each cell's owner followed by the
@@ -22,9 +22,9 @@ import numpy as np
 
 @dataclass(frozen=True)
 class SlabPartition:
-    """Slabs across ``axis``; a cell whose key (the sum of its vertices' coordinates, in
-    ascending node order: the same bits whatever order its row lists them in) reaches
-    ``cuts[k]`` is in slab k + 1 or later. ``ghosted`` (its rows, sorted, as void keys)
+    """Slabs across ``axis``; a cell whose key (its lowest + highest vertex coordinate:
+    the same bits whatever order its row lists the vertices in) reaches ``cuts[k]`` is in
+    slab k + 1 or later. ``ghosted`` (its rows, sorted, as void keys)
     are the cells with a facet neighbour in another slab, whose ranks follow, CSR-wise."""
 
     axis: int
@@ -38,23 +38,25 @@ class SlabPartition:
     def of(cls, points: np.ndarray, cells: np.ndarray, n_parts: int) -> SlabPartition | None:
         """The partition of these cells (rows of node indices into ``points``) in
         ``n_parts`` slabs of (nearly) equal counts, or None when one would hold no cell
-        (fewer distinct centroids along the axis than parts)."""
+        (fewer distinct positions along the axis than parts)."""
         axis = int(np.argmax(points.max(axis=0) - points.min(axis=0)))
-        rows = np.sort(cells, axis=1)
-        coordinates = points[:, axis][rows]
-        key = coordinates.sum(axis=1)
+        coordinates = points[:, axis][cells]
+        low, high = coordinates.min(axis=1), coordinates.max(axis=1)
+        key = low + high
         positions = np.arange(1, n_parts) * len(key) // n_parts
         cuts = np.partition(key, positions)[positions] if len(positions) else np.zeros(0)
         owners = np.searchsorted(cuts, key, side="right")
         if np.bincount(owners, minlength=n_parts).min(initial=1) == 0:
             return None
-        # Facet neighbours differ in one vertex, so their keys differ by at most the sum
-        # of their extents along the axis; the margin adds the sums' round-off.
-        extent = float(np.ptp(coordinates, axis=1).max(initial=0.0))
+        # Facet neighbours differ in one vertex: their lowest (and highest) coordinates
+        # differ by at most the larger extent, their keys by twice that; the margin adds
+        # the sum's round-off.
+        extent = float((high - low).max(initial=0.0))
         margin = 2.0 * extent * (1.0 + 1e-9) + 1e-12 * float(np.abs(key).max(initial=0.0))
         band = np.flatnonzero(_near(key, cuts, margin))
-        cell, rank = _ghosts(rows[band], owners[band], n_parts)
-        ghosted_rows = rows[band][np.unique(cell)]
+        rows = np.sort(cells[band], axis=1)
+        cell, rank = _ghosts(rows, owners[band], n_parts)
+        ghosted_rows = rows[np.unique(cell)]
         counts = np.bincount(np.searchsorted(np.unique(cell), cell), minlength=len(ghosted_rows))
         keys = _void_keys(ghosted_rows)
         order = np.argsort(keys, kind="stable")
@@ -66,27 +68,26 @@ class SlabPartition:
 
     def owners(self, points: np.ndarray, cells: np.ndarray) -> np.ndarray:
         """The slab of each cell."""
-        key = points[:, self.axis][np.sort(cells, axis=1)].sum(axis=1)
-        return np.searchsorted(self.cuts, key, side="right").astype(np.int32)
+        return np.searchsorted(self.cuts, _key(points, cells, self.axis),
+                               side="right").astype(np.int32)
 
     def destinations(self, points: np.ndarray, cells: np.ndarray
                      ) -> tuple[np.ndarray, np.ndarray]:
         """(data, offsets): each cell's owner, then the other ranks owning a facet
         neighbour of it, ascending. ``cells``: any of the Problem's cells, in any order,
         their rows in any vertex order (a rank's share of them, as dolfinx hands them)."""
-        rows = np.sort(cells, axis=1)
-        key = points[:, self.axis][rows].sum(axis=1)
+        key = _key(points, cells, self.axis)
         owners = np.searchsorted(self.cuts, key, side="right").astype(np.int32)
         near = np.flatnonzero(_near(key, self.cuts, self.margin))
-        counts = np.ones(len(rows), dtype=np.int32)
+        counts = np.ones(len(cells), dtype=np.int32)
         found_cells = np.zeros(0, dtype=np.int64)
         if len(near) and len(self.ghosted):
-            keys = _void_keys(rows[near])
+            keys = _void_keys(np.sort(cells[near], axis=1))
             at = np.minimum(np.searchsorted(self.ghosted, keys), len(self.ghosted) - 1)
             found = self.ghosted[at] == keys
             found_cells, at = near[found], at[found]
             counts[found_cells] += np.diff(self.ghost_offsets)[at]
-        offsets = np.zeros(len(rows) + 1, dtype=np.int32)
+        offsets = np.zeros(len(cells) + 1, dtype=np.int32)
         np.cumsum(counts, out=offsets[1:])
         data = np.empty(offsets[-1], dtype=np.int32)
         data[offsets[:-1]] = owners
@@ -94,6 +95,11 @@ class SlabPartition:
             ranks = self.ghost_ranks[self.ghost_offsets[entry]:self.ghost_offsets[entry + 1]]
             data[offsets[cell] + 1: offsets[cell + 1]] = ranks
         return data, offsets
+
+
+def _key(points: np.ndarray, cells: np.ndarray, axis: int) -> np.ndarray:
+    coordinates = points[:, axis][cells]
+    return coordinates.min(axis=1) + coordinates.max(axis=1)
 
 
 def _near(key: np.ndarray, cuts: np.ndarray, margin: float) -> np.ndarray:
