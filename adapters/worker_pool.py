@@ -291,9 +291,9 @@ class WorkerPool:
         worker.close()
 
     def close(self, wait: bool = True) -> None:
-        """End every worker, busy ones included (their waiting runs see them die); with
-        ``wait=False`` the idle ones exit while the caller goes on (the end of a run:
-        its report is written meanwhile)."""
+        """End every worker at once, busy ones included (their waiting runs see them die:
+        Ctrl-C, SIGTERM); with ``wait=False`` (the end of a finished run) the idle ones
+        are told that no job follows and exit while the caller goes on to its report."""
         with self._lock:
             self.closed = True
             idle = [w for group in self._idle.values() for w in group]
@@ -302,7 +302,7 @@ class WorkerPool:
         for worker in busy:  # first: a run waiting on one sees it die at once
             worker.close()
         for worker in idle:
-            worker.close(gracefully=True, wait=wait)
+            worker.close(gracefully=not wait, wait=wait)
 
     def __enter__(self) -> WorkerPool:
         return self

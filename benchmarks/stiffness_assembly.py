@@ -13,9 +13,9 @@ arrays (E = 1, ν = 0.3). Each time is the median of ``repeats`` runs:
   apart as its setup; one run of asm is not repeated more than ``repeats`` times);
 - dolfinx: ``dolfinx.fem.petsc.assemble_matrix`` of the UFL form + ``A.assemble()``, into a
   new matrix (sparsity included) and into the existing one, and the FEniCSx adapter's
-  route (``compat.assemble_matrix``: a new block-AIJ matrix converted to AIJ); the form's JIT compilation
-  (cached in .cache/fenicsx) and the mesh/space construction are timed apart, once each,
-  after which one warm-up assembly runs.
+  route (``compat.assemble_matrix``: a new block-AIJ matrix converted to AIJ); the form's
+  JIT compilation (cached in .cache/fenicsx) and the mesh/space construction are timed
+  apart, once each, after which one warm-up assembly runs.
 
 Memory: tracemalloc's peak of numpy allocations during one oracle assembly (a separate,
 untimed run, since tracing slows allocation), which covers its arrays, the pattern it

@@ -307,7 +307,7 @@ def test_a_run_holds_as_many_slots_as_ranks():
 def test_an_idle_worker_ends_by_itself_when_the_run_is_over(n_ranks):
     """At the end of a run the pool is closed without waiting (``wait=False``): its idle
     workers are told that no job follows and exit on their own (code 0: not killed),
-    their folders removed; ``close()`` waits for that, and a busy worker is killed."""
+    their folders removed; ``close()`` (an interrupted run) ends them at once."""
     adapter = "fenicsx" if n_ranks > 1 else "reference"
     pool = WorkerPool()
     solution = pool.solve(adapter, PLATE, {"solver": "direct"}, timeout=120, n_ranks=n_ranks)
@@ -323,7 +323,7 @@ def test_an_idle_worker_ends_by_itself_when_the_run_is_over(n_ranks):
         time.sleep(0.05)
     assert not worker.folder.exists()
 
-    with WorkerPool() as waited:  # __exit__ is close(): returns once the worker has exited
-        waited.solve(adapter, PLATE, {"solver": "direct"}, timeout=120, n_ranks=n_ranks)
-        [worker] = [w for group in waited._idle.values() for w in group]
-    assert worker.process.returncode == 0 and not worker.folder.exists()
+    with WorkerPool() as interrupted:  # __exit__ is close(): the worker is gone on return
+        interrupted.solve(adapter, PLATE, {"solver": "direct"}, timeout=120, n_ranks=n_ranks)
+        [worker] = [w for group in interrupted._idle.values() for w in group]
+    assert worker.process.poll() is not None and not worker.folder.exists()

@@ -4,8 +4,9 @@ Debian's dolfinx 0.5.2 partitions with PT-SCOTCH only, through a distributed dua
 both took about 1.8 s of the 4.9 s of ``create_box`` at 1e6 dofs on 2 ranks. Every rank
 holds the whole Problem, so each can cut by coordinates instead, with no communication:
 a cell's owner is the slab the middle of its extent along the axis falls in, the cuts
-being quantiles over all the Problem's cells. For the few ranks of one machine, on the elongated domains of the
-cases, slabs across the longest axis have near-minimal interfaces.
+being quantiles over all the Problem's cells. For the few ranks of one machine, on the
+elongated domains of the cases, slabs across the longest axis have near-minimal
+interfaces.
 
 dolfinx 0.5's ``create_mesh`` asks the partitioner for each cell's owner followed by the
 other ranks owning one of its facet neighbours (its ghost layer, which it builds the

@@ -1,6 +1,7 @@
 """The nodal output of a run: each adapter's displacement as NPZ, and one VTU per case and
-level (meshio, or for a large mesh femcheck.run_report.vtu) with every adapter's field and its difference to the oracle, for ParaView;
-with each the strains and stresses the harness derives from it (femcheck.strain_stress).
+level (meshio; for a large mesh femcheck.run_report.vtu) with every adapter's field and
+its difference to the oracle, for ParaView; with each the strains and stresses the
+harness derives from it (femcheck.strain_stress).
 Meshes from LARGE_MESH_NODES nodes are written uncompressed: zlib was most of the report's
 time at a million dofs (docs/decisions.md).
 """
@@ -12,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from femcheck.oracle import ORACLE
-from femcheck.runner import CaseLevel, RunResult, file_name_safe
 from femcheck.run_report.vtu import write_vtu
+from femcheck.runner import CaseLevel, RunResult, file_name_safe
 from femcheck.strain_stress import (
     ElementGeometry,
     field_arrays,
