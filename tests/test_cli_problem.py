@@ -147,5 +147,6 @@ def test_the_runs_wall_time_counts_building_the_problem_and_every_report_file(
     built = float(line.split("problems built and validated ")[1].split(" s")[0])
     reported = float(page.split(" s**")[0].rsplit(", ", 1)[1])
     assert built >= 1.5  # the factory's own sleep, in the parent, before any solve
-    # everything but the page itself and the folder's rename: well under 0.5 s here
-    assert elapsed - 0.5 <= reported <= elapsed
+    # everything but the page itself and the folder's rename: well under 0.5 s here; the
+    # page shows one decimal, so the shown time may exceed the elapsed one by 0.05 s
+    assert elapsed - 0.5 <= reported <= elapsed + 0.05

@@ -203,9 +203,14 @@ def test_an_inverted_equilibrium_is_not_admitted():
 
 @pytest.mark.fenicsx
 def test_fenicsx_inverted_stvk_equilibrium_is_refused():
-    """FEniCSx's Newton converges on StVK's compression2d beyond the limit load to a mirrored
-    state (J ≈ −1.08) and reports it as ok; the oracle refuses it (InvertedElement), and so
-    must admission."""
+    """Beyond StVK's limit load on compression2d there is no right-side-out equilibrium, and
+    nothing FEniCSx returns may pass: its Newton converges to a mirrored state (J ≈ −1.08)
+    and reports it as ok, which admission must refuse as inverted (the oracle raises
+    InvertedElement); or it does not converge at all. Which of the two depends on the last
+    bit of the JIT's code: FFCx wrote the facet quadrature table 0.7886751345948129 in one
+    process and 0.788675134594813 in another, the same form, and the cached module decides
+    (both outcomes seen, with identical sources). test_an_inverted_equilibrium_is_not_admitted
+    checks the refusal itself on a fixed flipped Solution."""
     from femcheck.admission import admit
 
     problem = _inverted_compression()
@@ -214,7 +219,12 @@ def test_fenicsx_inverted_stvk_equilibrium_is_refused():
     if not ok:
         pytest.skip(reason)
     solution = adapter.solve(problem, {})
-    assert "inverted" in admit(solution, problem, "fenicsx").reason
+    verdict = admit(solution, problem, "fenicsx")
+    assert verdict.status == "failed"
+    if solution.status == "ok":  # Newton reached the mirrored state: refused, and why
+        assert "inverted" in verdict.reason
+    else:
+        assert "Newton did not converge" in solution.reason
 
 
 # --- the small-load limit ---------------------------------------------------------------

@@ -196,8 +196,11 @@ def _femcheck(tmp_path, adapters: str, *extra: str, **env_vars: str) -> subproce
     env = dict(os.environ, TMPDIR=str(tmp_path / "tmp"),
                FEMCHECK_TEST_PID_FILE=str(tmp_path / "pids"), **env_vars)
     command = [sys.executable, "-m", "femcheck", *_argv(tmp_path, *extra, adapters=adapters)]
+    # Ctrl-C as in a terminal: a suite started in the background (``pytest &`` from a
+    # script) runs with SIGINT ignored, which its children inherit, and so would the harness
     return subprocess.Popen(command, cwd=REPO, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _recorded_pids(tmp_path, within: float) -> list[int]:
