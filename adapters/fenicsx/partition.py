@@ -20,18 +20,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from femcheck.contracts.geometry import cell_facet_keys, facet_keys
+
 
 @dataclass(frozen=True)
 class SlabPartition:
     """Slabs across ``axis``; a cell whose key (its lowest + highest vertex coordinate:
     the same bits whatever order its row lists the vertices in) reaches ``cuts[k]`` is in
-    slab k + 1 or later. ``ghosted`` (its rows, sorted, as void keys)
-    are the cells with a facet neighbour in another slab, whose ranks follow, CSR-wise."""
+    slab k + 1 or later. ``ghosted`` (their ``facet_keys``, node order ignored) are the
+    cells with a facet neighbour in another slab, whose ranks follow, CSR-wise."""
 
     axis: int
     cuts: np.ndarray  # (n_parts - 1,) ascending
     margin: float  # a cell with a neighbour across a cut has its key this close to it
-    ghosted: np.ndarray  # (m,) void keys of sorted rows, ascending
+    ghosted: np.ndarray  # (m,) contracts.geometry.facet_keys of their rows, ascending
     ghost_offsets: np.ndarray  # (m + 1,)
     ghost_ranks: np.ndarray
 
@@ -55,15 +57,14 @@ class SlabPartition:
         extent = float((high - low).max(initial=0.0))
         margin = 2.0 * extent * (1.0 + 1e-9) + 1e-12 * float(np.abs(key).max(initial=0.0))
         band = np.flatnonzero(_near(key, cuts, margin))
-        rows = np.sort(cells[band], axis=1)
-        cell, rank = _ghosts(rows, owners[band], n_parts)
-        ghosted_rows = rows[np.unique(cell)]
-        counts = np.bincount(np.searchsorted(np.unique(cell), cell), minlength=len(ghosted_rows))
-        keys = _void_keys(ghosted_rows)
+        cell, rank = _ghosts(cells[band], owners[band], n_parts, len(points))
+        ghosted, first = np.unique(cell, return_index=True)  # band cells with ghosts
+        counts = np.diff(np.append(first, len(cell)))
+        keys = facet_keys(cells[band[ghosted]], len(points))
         order = np.argsort(keys, kind="stable")
-        starts = np.concatenate([[0], np.cumsum(counts)])
-        ranks = np.concatenate([rank[starts[i]:starts[i + 1]] for i in order]) if len(order) \
-            else np.zeros(0, dtype=np.int32)
+        place = np.empty(len(order), dtype=np.intp)
+        place[order] = np.arange(len(order))  # each ghosted cell's place in key order
+        ranks = rank[np.argsort(np.repeat(place, counts), kind="stable")]
         offsets = np.concatenate([[0], np.cumsum(counts[order])]).astype(np.int32)
         return cls(axis, cuts, margin, keys[order], offsets, ranks.astype(np.int32))
 
@@ -80,21 +81,23 @@ class SlabPartition:
         key = _key(points, cells, self.axis)
         owners = np.searchsorted(self.cuts, key, side="right").astype(np.int32)
         near = np.flatnonzero(_near(key, self.cuts, self.margin))
+        entry = np.zeros(0, dtype=np.intp)
+        if not len(self.ghosted):  # no cell of the mesh has a ghost
+            near = near[:0]
+        elif len(near):
+            keys = facet_keys(cells[near], len(points))
+            entry = np.minimum(np.searchsorted(self.ghosted, keys), len(self.ghosted) - 1)
+            found = self.ghosted[entry] == keys
+            near, entry = near[found], entry[found]
+        starts, ends = self.ghost_offsets[entry], self.ghost_offsets[entry + 1]
         counts = np.ones(len(cells), dtype=np.int32)
-        found_cells = np.zeros(0, dtype=np.int64)
-        if len(near) and len(self.ghosted):
-            keys = _void_keys(np.sort(cells[near], axis=1))
-            at = np.minimum(np.searchsorted(self.ghosted, keys), len(self.ghosted) - 1)
-            found = self.ghosted[at] == keys
-            found_cells, at = near[found], at[found]
-            counts[found_cells] += np.diff(self.ghost_offsets)[at]
+        counts[near] += ends - starts
         offsets = np.zeros(len(cells) + 1, dtype=np.int32)
         np.cumsum(counts, out=offsets[1:])
         data = np.empty(offsets[-1], dtype=np.int32)
         data[offsets[:-1]] = owners
-        for cell, entry in zip(found_cells, at if len(found_cells) else []):
-            ranks = self.ghost_ranks[self.ghost_offsets[entry]:self.ghost_offsets[entry + 1]]
-            data[offsets[cell] + 1: offsets[cell + 1]] = ranks
+        for cell, start, end in zip(near, starts, ends):
+            data[offsets[cell] + 1: offsets[cell + 1]] = self.ghost_ranks[start:end]
         return data, offsets
 
 
@@ -109,21 +112,15 @@ def _near(key: np.ndarray, cuts: np.ndarray, margin: float) -> np.ndarray:
     return np.abs(key[:, None] - cuts[None, :]).min(axis=1) <= margin
 
 
-def _void_keys(rows: np.ndarray) -> np.ndarray:
-    """Each row as one opaque value: equal rows give equal values, sortable."""
-    rows = np.ascontiguousarray(rows, dtype=np.int64)
-    return rows.view(np.dtype((np.void, rows.itemsize * rows.shape[1]))).ravel()
-
-
-def _ghosts(rows: np.ndarray, owners: np.ndarray, n_parts: int) -> tuple[np.ndarray, np.ndarray]:
+def _ghosts(cells: np.ndarray, owners: np.ndarray, n_parts: int,
+            n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
     """(cell, rank) pairs, by cell then rank: rank owns a facet neighbour of the cell (a
-    row of ``rows``, sorted) and is not its owner."""
-    n_cells, n_vertices = rows.shape
-    facets = np.concatenate([np.delete(rows, j, axis=1) for j in range(n_vertices)])
-    of_cell = np.tile(np.arange(n_cells), n_vertices)
-    order = np.lexsort(facets.T[::-1])
-    facets, of_cell = facets[order], of_cell[order]
-    shared = np.flatnonzero((facets[1:] == facets[:-1]).all(axis=1))  # interior facets
+    row of ``cells``) and is not its owner."""
+    keys = cell_facet_keys(cells, n_nodes)  # row c·(d+1) + k: facet k of cell c
+    of_cell = np.repeat(np.arange(len(cells)), cells.shape[1])
+    order = np.argsort(keys, kind="stable")
+    keys, of_cell = keys[order], of_cell[order]
+    shared = np.flatnonzero(keys[1:] == keys[:-1])  # interior facets
     a, b = of_cell[shared], of_cell[shared + 1]
     apart = owners[a] != owners[b]
     cell = np.concatenate([a[apart], b[apart]])
