@@ -169,23 +169,21 @@ class WarmWorker:
             elif not self.alive:
                 return False
 
-    def close(self, gracefully: bool = False, wait: bool = True) -> None:
-        """End the worker and remove its folder: ``gracefully`` (an idle worker) by the
-        end-of-jobs line, which it answers by exiting (mpirun with its ranks: 0.25 s, or
-        1.1 s after a 1e6-dof job, freeing its memory), else, or if it has not exited
-        within QUIT_GRACE_SECONDS, by killing its process group. ``wait=False`` (graceful
-        only): return at once, the worker reaped by a thread of its own."""
-        if gracefully and self.alive:
-            try:
-                os.write(self._jobs, b"\n")
-            except OSError:
-                gracefully = False
-        else:
-            gracefully = False
-        if gracefully and not wait:
-            threading.Thread(target=self._reap, args=(True,), name="femcheck-worker-reaper").start()
+    def close(self) -> None:
+        """Kill the worker's process group (mpirun and its ranks) and remove its folder."""
+        self._reap(gracefully=False)
+
+    def quit(self) -> None:
+        """End an idle worker without waiting: the end-of-jobs line, which it answers by
+        exiting (mpirun with its ranks: 0.25 s, or 1.1 s after a 1e6-dof job, freeing its
+        memory), then a thread of its own reaps it (killing its group if it has not
+        exited within QUIT_GRACE_SECONDS) and removes its folder."""
+        try:
+            os.write(self._jobs, b"\n")
+        except OSError:  # gone already: nothing to wait for
+            self.close()
             return
-        self._reap(gracefully)
+        threading.Thread(target=self._reap, args=(True,), name="femcheck-worker-reaper").start()
 
     def _reap(self, gracefully: bool) -> None:
         if gracefully:
@@ -302,7 +300,10 @@ class WorkerPool:
         for worker in busy:  # first: a run waiting on one sees it die at once
             worker.close()
         for worker in idle:
-            worker.close(gracefully=not wait, wait=wait)
+            if wait:
+                worker.close()
+            else:
+                worker.quit()
 
     def __enter__(self) -> WorkerPool:
         return self
