@@ -90,8 +90,7 @@ def oracle(problem: Problem, repeats: int) -> dict:
     peak_cold = traced_peak_mb(lambda: stiffness_matrix(problem))
     peak_warm = traced_peak_mb(lambda: stiffness_matrix(problem))
     pattern = sparsity.node_pair_pattern(problem.mesh.cells, problem.mesh.n_nodes, problem.dim)
-    pattern_mb = sum(getattr(pattern, name).nbytes for name in
-                     ("sorted_cells", "pair_block", "indptr", "indices", "source")) / 2**20
+    pattern_mb = sum(getattr(value, "nbytes", 0) for value in vars(pattern).values()) / 2**20
     return {"cold": (cold, cold_runs), "warm": (warm, warm_runs), "K": K,
             "peak_cold_mb": peak_cold, "peak_warm_mb": peak_warm, "pattern_mb": pattern_mb}
 

@@ -56,13 +56,14 @@ def partial_connection_blocks(mesh: Mesh, thickness: float = 1.0
     """
     pattern = mesh_pattern(mesh)
     G, measure = elements.gradients_and_measures(mesh.points, pattern.sorted_cells)
-    weighted = G * (thickness * measure)  # g_p|V| (h|Δ| for triangles)
+    measure *= thickness  # |V| (h|Δ| for triangles)
     dim = mesh.dim
     J_lambda = np.empty((dim, dim, pattern.n_blocks))
     L_pq = np.empty(pattern.pair_block.shape)  # one block of L at a time, for all elements
     for p in range(dim):
+        weighted = G[p] * measure  # g_p|V|
         for q in range(dim):
-            simplex.l_block(weighted[p], G[q], out=L_pq)  # L_pq = g_p g_qᵀ|V| per element
+            simplex.l_block(weighted, G[q], out=L_pq)  # L_pq = g_p g_qᵀ|V| per element
             J_lambda[p, q] = pattern.sum_pairs(L_pq)  # J^λ = Σ_e PᵀLP, block (p, q)
     return pattern, J_lambda, simplex.m_from_l(J_lambda)  # J^μ = Σ_e PᵀMP
 
@@ -77,27 +78,35 @@ def partial_connection_matrices(problem: Problem) -> tuple[sp.csr_matrix, sp.csr
     return pattern.to_csr(J_lambda), pattern.to_csr(J_mu)
 
 
-def _rod_stiffness(problem: Problem) -> sp.csr_matrix:
+def _rod_stiffness_blocks(problem: Problem) -> tuple[NodePairPattern, np.ndarray]:
     """EA/L [[1, −1], [−1, 1]] per rod element: diagonal pairs +EA/L, the edge −EA/L."""
     mesh = problem.mesh
     pattern = mesh_pattern(mesh)
     factor = rod.axial_stiffness(mesh.points, pattern.sorted_cells, problem.material.E,
                                  cross_section(problem.material, 1))
     values = np.stack([factor, factor, -factor])  # local pairs (0, 0), (1, 1), (0, 1)
-    return pattern.to_csr(pattern.sum_pairs(values)[None, None])
+    return pattern, pattern.sum_pairs(values)[None, None]
 
 
-def stiffness_matrix(problem: Problem) -> sp.csr_matrix:
-    """Global K: λJ^λ + μJ^μ (2D with the effective λ and thickness, 3D), EA/L rods in 1D."""
+def stiffness_blocks(problem: Problem) -> tuple[NodePairPattern, np.ndarray]:
+    """(pattern, K as summed upper node-pair blocks): λJ^λ + μJ^μ (2D with the effective
+    λ and thickness, 3D), EA/L rods in 1D. ``pattern.to_csr`` makes the matrix."""
     mesh = problem.mesh
     if mesh.dim == 1:
-        return _rod_stiffness(problem)
+        return _rod_stiffness_blocks(problem)
     lam, mu = effective_lame(problem.material)
     pattern, J_lambda, J_mu = partial_connection_blocks(
         mesh, cross_section(problem.material, mesh.dim))
     K = J_mu
     K *= mu
-    K += lam * J_lambda  # K = λJ^λ + μJ^μ, block by block
+    J_lambda *= lam
+    K += J_lambda  # K = λJ^λ + μJ^μ, block by block (in place: no temporaries)
+    return pattern, K
+
+
+def stiffness_matrix(problem: Problem) -> sp.csr_matrix:
+    """Global K: λJ^λ + μJ^μ (2D with the effective λ and thickness, 3D), EA/L rods in 1D."""
+    pattern, K = stiffness_blocks(problem)
     return pattern.to_csr(K)
 
 

@@ -23,14 +23,16 @@ def selection_matrix(dofs: np.ndarray, n_dofs: int) -> sp.csr_matrix:
     return sp.csr_matrix((np.ones(dofs.size), (dofs, k)), shape=(n_dofs, dofs.size))
 
 
-def constraint_scale(K: sp.spmatrix) -> float:
+def constraint_scale(K: sp.spmatrix, diagonal: np.ndarray | None = None) -> float:
     """A typical diagonal entry of K, the scale of the multiplier block.
 
     With A's entries 1 and K's of order E (1e7 for steel-like units) the saddle-point
     matrix mixes scales, and SuperLU's pivoting then loses up to κ-many digits (seen:
     5e-9 on the cantilever). Scaling A by s leaves u unchanged and gives λ_A = s μ.
+    diagonal: K's diagonal if known (the assembly reads it from its blocks: scipy's
+    search of every row for it is ~5 % of the oracle's assembly phase).
     """
-    diagonal = np.abs(K.diagonal())
+    diagonal = np.abs(K.diagonal() if diagonal is None else diagonal)
     return float(diagonal.mean()) if diagonal.size and diagonal.any() else 1.0
 
 

@@ -28,8 +28,26 @@ def measures(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     return np.abs(signed_measures(points, cells))
 
 
+#: Cells per block of ``gradients_and_measures``: the formulas' temporaries (a dozen arrays
+#: of this many values) stay in the cache and are reused, instead of ~200 MB of them
+#: at 4e5 tetrahedra, which a fresh process pays to fault in (about half of the time there).
+CHUNK_CELLS = 16_384
+
+
 def gradients_and_measures(points: np.ndarray, cells: np.ndarray
                            ) -> tuple[np.ndarray, np.ndarray]:
-    """(G, unsigned measures) with the signed measures computed once for both."""
-    signed = signed_measures(points, cells)
-    return _module(points).gradients(points, cells, signed), np.abs(signed)
+    """(G, unsigned measures) with the signed measures computed once for both.
+
+    Computed CHUNK_CELLS cells at a time: every element is computed on its own, so the
+    values are those of one call on all cells, bit for bit.
+    """
+    module = _module(points)
+    n_cells = cells.shape[0]
+    G = np.empty((points.shape[1], cells.shape[1], n_cells))
+    measure = np.empty(n_cells)
+    for start in range(0, max(n_cells, 1), CHUNK_CELLS):
+        chunk = slice(start, start + CHUNK_CELLS)
+        signed = signed_measures(points, cells[chunk])
+        G[..., chunk] = module.gradients(points, cells[chunk], signed)
+        np.abs(signed, out=measure[chunk])
+    return G, measure

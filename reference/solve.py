@@ -21,7 +21,7 @@ from femcheck.contracts.solution import Solution, peak_memory_mb
 from femcheck.contracts.solver_choice import prefers_direct
 from femcheck.contracts.validation import constrained_dofs
 from femcheck.reference import constraints, postprocess
-from femcheck.reference.assembly import stiffness_matrix
+from femcheck.reference.assembly import stiffness_blocks
 from femcheck.reference.linear_solvers import cg_amg_solve, direct_solve
 from femcheck.reference.loads import external_force
 
@@ -59,10 +59,11 @@ class StaticSystem:
 
 def static_system(problem: Problem, dirichlet: str = "lagrange") -> StaticSystem:
     """The oracle's assembly phase, as ``solve`` times it (benchmarks call it too)."""
-    K = stiffness_matrix(problem)
+    pattern, blocks = stiffness_blocks(problem)
+    K = pattern.to_csr(blocks)
     f = external_force(problem)
     dofs, values = constrained_dofs(problem)
-    scale = constraints.constraint_scale(K)
+    scale = constraints.constraint_scale(K, pattern.diagonal(blocks))
     if dirichlet == "lagrange":
         A, b = constraints.lagrange_system(K, f, dofs, values, scale)
     else:

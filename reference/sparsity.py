@@ -8,11 +8,13 @@ sorted, the local pair (a ≤ b) of a cell always lands in the upper block
 (cells[a], cells[b]), so each cell contributes nv(nv+1)/2 blocks (10 for a tetrahedron,
 6 for a triangle) instead of nv², and the sum is one np.bincount per block component.
 
-The pattern also holds the CSR structure of the full matrix (node-major dofs,
-dof = node*dim + component, sorted column indices) and, for each CSR entry, which
-component of which upper block it reads (transposed for the mirrored blocks j > i), so a
-matrix is one gather from the summed upper blocks. It has exactly the entries a COO → CSR
-conversion of the element matrices would produce (explicit zeros included).
+The pattern also holds the block structure of the full matrix: every node pair (i, j)
+sharing a cell, rows sorted by column, and for each the upper block it reads (transposed
+for the mirrored blocks j > i). A matrix is then one gather of the summed upper blocks and
+scipy's BSR → CSR conversion (node-major dofs, dof = node*dim + component, sorted column
+indices). It has exactly the entries a COO → CSR conversion of the element matrices would
+produce (explicit zeros included). Only node-level arrays are kept: a tenth of the
+matrix's entries, which a fresh process (every isolated solve) must also fault in.
 """
 
 from __future__ import annotations
@@ -26,22 +28,22 @@ import scipy.sparse as sp
 
 from femcheck.reference.simplex import local_pairs
 
-#: Patterns kept (least recently used dropped first): a 384k-tetrahedron one is ~0.2 GB.
+#: Patterns kept (least recently used dropped first): a 384k-tetrahedron one is ~0.06 GB.
 CACHE_SIZE = 4
 _cache: OrderedDict[tuple, "NodePairPattern"] = OrderedDict()
 
 
 @dataclass(frozen=True, eq=False)
 class NodePairPattern:
-    """Upper node-pair blocks of one mesh and the CSR structure of its dim×dim-block matrices.
+    """Upper node-pair blocks of one mesh and the block structure of its dim×dim-block matrices.
 
     sorted_cells: (n_cells, nv) the mesh cells with each row's nodes in increasing order.
     pair_block: (n_pairs, n_cells) the upper block each local pair (simplex.local_pairs) adds
         to.
-    n_blocks: number of upper blocks (used nodes' diagonals, then edges).
-    indptr, indices: CSR structure of the (n_nodes*dim)² matrix.
-    source: (nnz,) for each CSR entry, its flat index into a (dim, dim, n_blocks) array of
-        summed upper blocks (component (q, p) for entries of mirrored blocks).
+    n_blocks: number of upper blocks: the n_diagonal used nodes' diagonals, then the edges.
+    block_indptr, block_indices: CSR structure of the (n_nodes)² node-pair graph.
+    block_source: (n_entries,) for each entry of that graph, the block it reads: upper block
+        u (diagonal or i < j), or n_blocks + (u − n_diagonal) for the transpose of edge u.
     """
 
     n_nodes: int
@@ -49,9 +51,10 @@ class NodePairPattern:
     sorted_cells: np.ndarray
     pair_block: np.ndarray
     n_blocks: int
-    indptr: np.ndarray
-    indices: np.ndarray
-    source: np.ndarray
+    n_diagonal: int
+    block_indptr: np.ndarray
+    block_indices: np.ndarray
+    block_source: np.ndarray
 
     @property
     def n_dofs(self) -> int:
@@ -62,16 +65,39 @@ class NodePairPattern:
         return np.bincount(self.pair_block.ravel(), weights=values.ravel(),
                            minlength=self.n_blocks)
 
-    def to_csr(self, blocks: np.ndarray) -> sp.csr_matrix:
-        """The full symmetric matrix from summed upper blocks (dim, dim, n_blocks)."""
+    def diagonal(self, blocks: np.ndarray) -> np.ndarray:
+        """The diagonal of ``to_csr(blocks)``, (n_dofs,), read from the diagonal blocks
+        (an unused node's entries are 0, as in the matrix)."""
+        self._check_blocks(blocks)
+        diagonal = np.zeros((self.n_nodes, self.dim))
+        rows = self.block_indices[self.block_source < self.n_diagonal]  # diagonal pairs (i, i)
+        components = np.arange(self.dim)
+        diagonal[rows] = blocks[components, components, : self.n_diagonal].T
+        return diagonal.ravel()
+
+    def _check_blocks(self, blocks: np.ndarray) -> None:
         if blocks.shape != (self.dim, self.dim, self.n_blocks):
             raise ValueError(f"blocks of shape {blocks.shape}, the pattern expects "
                              f"{(self.dim, self.dim, self.n_blocks)}")
-        data = np.ascontiguousarray(blocks).ravel()[self.source]
-        # Copies of the cached structure: callers may modify a matrix in place.
-        matrix = sp.csr_matrix((data, self.indices.copy(), self.indptr.copy()),
-                               shape=(self.n_dofs, self.n_dofs))
-        matrix.has_sorted_indices = True
+
+    def to_csr(self, blocks: np.ndarray) -> sp.csr_matrix:
+        """The full symmetric matrix from summed upper blocks (dim, dim, n_blocks)."""
+        self._check_blocks(blocks)
+        dim = self.dim
+        # every block the matrix holds, as dim×dim matrices: the upper ones, then the
+        # transposes of the edge blocks for their mirrored places (j, i)
+        table = np.empty((2 * self.n_blocks - self.n_diagonal, dim, dim))
+        upper = table[: self.n_blocks]
+        upper[...] = np.moveaxis(blocks, 2, 0)
+        for p in range(dim):  # a diagonal block's lower half reads its upper half, so every
+            for q in range(p + 1, dim):  # matrix is symmetric to the last bit
+                upper[: self.n_diagonal, q, p] = upper[: self.n_diagonal, p, q]
+        table[self.n_blocks:] = upper[self.n_diagonal:].transpose(0, 2, 1)
+        data = table[self.block_source]
+        del table, upper  # freed before the conversion allocates the matrix: a lower peak
+        matrix = sp.bsr_matrix((data, self.block_indices, self.block_indptr),
+                               shape=(self.n_dofs, self.n_dofs), blocksize=(dim, dim)).tocsr()
+        matrix.has_sorted_indices = True  # BSR → CSR keeps each row's block order
         return matrix
 
 
@@ -93,76 +119,72 @@ def _check_cells(cells: np.ndarray, n_nodes: int) -> np.ndarray:
     return sorted_cells
 
 
-def _unique_inverse(keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """np.unique(keys, return_inverse=True), with a stable sort: timsort exploits the runs
+def _number_unique(keys: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """The sorted unique values of ``keys`` (1D); ``out[k]`` ← the rank of ``keys[k]`` among
+    them (np.unique's inverse, written in place). A stable sort: timsort exploits the runs
     of mesh-ordered keys and is ~3× faster here than np.unique's quicksort."""
-    flat = keys.ravel()
-    order = np.argsort(flat, kind="stable")
-    ordered = flat[order]
-    first = np.empty(len(flat), dtype=bool)
+    order = np.argsort(keys, kind="stable")
+    ordered = keys[order]
+    first = np.empty(len(keys), dtype=bool)
     first[:1] = True
     np.not_equal(ordered[1:], ordered[:-1], out=first[1:])
-    inverse = np.empty(len(flat), dtype=np.intp)
-    inverse[order] = np.cumsum(first) - 1
-    return ordered[first], inverse.reshape(keys.shape)
+    out[order] = np.cumsum(first) - 1
+    return ordered[first]
 
 
 def _upper_blocks(sorted_cells: np.ndarray, n_nodes: int):
-    """Number the upper blocks: used nodes' diagonals, then unique edges (lo < hi)."""
+    """Number the upper blocks: used nodes' diagonals, then unique edges (lo < hi).
+
+    Returns (pair_block, used_nodes, lo, hi): pair_block (n_pairs, n_cells) as in
+    NodePairPattern, and the edges' end nodes. The arrays of all local pairs are written
+    in place, one at a time: each is as large as pair_block itself.
+    """
     a, b = local_pairs(sorted_cells.shape[1])
     n_diagonal_pairs = sorted_cells.shape[1]
-    nodes = sorted_cells.T.astype(np.int64, copy=False)
-    edge_keys = nodes[a[n_diagonal_pairs:]] * n_nodes + nodes[b[n_diagonal_pairs:]]
-    edges, edge_block = _unique_inverse(edge_keys)
+    nodes = np.ascontiguousarray(sorted_cells.T, dtype=np.int64)  # row k: local node k
+    pair_block = np.empty((len(a), sorted_cells.shape[0]), dtype=np.intp)
     used = np.zeros(n_nodes, dtype=bool)
     used[nodes.ravel()] = True
     used_nodes = np.flatnonzero(used)
     diagonal_block = np.cumsum(used, dtype=np.intp) - 1
-    pair_block = np.concatenate([diagonal_block[nodes],
-                                 len(used_nodes) + edge_block])
+    np.take(diagonal_block, nodes, out=pair_block[:n_diagonal_pairs])
+    edge_keys = nodes[a[n_diagonal_pairs:]]
+    edge_keys *= n_nodes
+    edge_keys += nodes[b[n_diagonal_pairs:]]
+    edge_block = pair_block[n_diagonal_pairs:].reshape(-1)  # a view: numbered in place
+    edges = _number_unique(edge_keys.reshape(-1), out=edge_block)
+    edge_block += len(used_nodes)
     lo, hi = np.divmod(edges, n_nodes)
     return pair_block, used_nodes, lo, hi
 
 
-def _csr_structure(rows: np.ndarray, cols: np.ndarray, source: np.ndarray, n_nodes: int,
-                   dim: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """CSR (indptr, indices, source) of the dim×dim blocks at node pairs (rows, cols).
-
-    source[k, p, q] (integers) is carried into the CSR order as data by scipy's BSR → CSR
-    conversion, which also sorts the columns.
-    """
-    order = np.argsort(rows * n_nodes + cols, kind="stable")
-    counts = np.bincount(rows, minlength=n_nodes)
-    block_indptr = np.concatenate([[0], np.cumsum(counts)])
-    blocks = sp.bsr_matrix((source[order], cols[order], block_indptr),
-                           shape=(n_nodes * dim, n_nodes * dim), blocksize=(dim, dim))
-    csr = blocks.tocsr()
-    index_type = np.int32 if csr.nnz < np.iinfo(np.int32).max else np.int64
-    return (csr.indptr.astype(index_type, copy=False), csr.indices.astype(index_type, copy=False),
-            csr.data.astype(np.intp, copy=False))
+def _index_type(largest: int) -> type:
+    """int32 when every index fits, else int64."""
+    return np.int32 if largest < np.iinfo(np.int32).max else np.int64
 
 
 def build_pattern(cells: np.ndarray, n_nodes: int, dim: int) -> NodePairPattern:
     """The pattern of a mesh (uncached); see node_pair_pattern."""
     sorted_cells = _check_cells(cells, n_nodes)
     pair_block, used_nodes, lo, hi = _upper_blocks(sorted_cells, n_nodes)
-    n_blocks = len(used_nodes) + len(lo)
-    # Entry (p, q) of upper block u sits at flat index (p*dim + q)*n_blocks + u; the
-    # mirrored block (hi, lo) of edge u reads its transpose, (q, p), and the lower half of
-    # a diagonal block its upper half, so every matrix is symmetric to the last bit.
-    component = np.arange(dim * dim, dtype=np.intp).reshape(dim, dim) * n_blocks
-    n_diagonal = len(used_nodes)
-    diagonal = (np.arange(n_diagonal, dtype=np.intp)[:, None, None]
-                + np.minimum(component, component.T))
-    edge = np.arange(n_diagonal, n_blocks, dtype=np.intp)[:, None, None]
-    rows = np.concatenate([used_nodes, lo, hi])
-    cols = np.concatenate([used_nodes, hi, lo])
-    source = np.concatenate([diagonal, edge + component, edge + component.T])
-    indptr, indices, source = _csr_structure(rows, cols, source, n_nodes, dim)
-    for array in (sorted_cells, pair_block, indptr, indices, source):
+    n_diagonal, n_edges = len(used_nodes), len(lo)
+    n_blocks = n_diagonal + n_edges
+    index_type = _index_type(max(n_blocks + n_edges, n_nodes))
+    # The node pairs of the full matrix, in the order [mirrored (hi, lo), diagonal (i, i),
+    # upper (lo, hi)], each with the block it reads (numbered as in to_csr's table). The
+    # edges are sorted by (lo, hi), so a stable counting sort by row (scipy's COO → CSR,
+    # which carries each pair's block along as its data) leaves every row's pairs in
+    # increasing column order.
+    rows = np.concatenate([hi, used_nodes, lo]).astype(index_type)
+    cols = np.concatenate([lo, used_nodes, hi]).astype(index_type)
+    source = np.concatenate([np.arange(n_blocks, n_blocks + n_edges, dtype=index_type),
+                             np.arange(n_blocks, dtype=index_type)])
+    graph = sp.csr_matrix((source, (rows, cols)), shape=(n_nodes, n_nodes))
+    block_indptr, block_indices, block_source = graph.indptr, graph.indices, graph.data
+    for array in (sorted_cells, pair_block, block_indptr, block_indices, block_source):
         array.flags.writeable = False  # shared by every matrix of this mesh
-    return NodePairPattern(n_nodes, dim, sorted_cells, pair_block, n_blocks,
-                           indptr, indices, source)
+    return NodePairPattern(n_nodes, dim, sorted_cells, pair_block, n_blocks, n_diagonal,
+                           block_indptr, block_indices, block_source)
 
 
 def node_pair_pattern(cells: np.ndarray, n_nodes: int, dim: int) -> NodePairPattern:

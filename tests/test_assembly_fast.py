@@ -170,6 +170,28 @@ def test_unused_node_gets_an_empty_row_as_with_coo():
     assert_matches(K, straightforward(problem, "K"))
 
 
+@pytest.mark.parametrize("problem", PROBLEMS, ids=lambda p: p.name)
+def test_diagonal_from_the_blocks_is_the_matrix_diagonal_to_the_bit(problem):
+    pattern, blocks = assembly.stiffness_blocks(problem)
+    np.testing.assert_array_equal(pattern.diagonal(blocks), pattern.to_csr(blocks).diagonal())
+
+
+def test_diagonal_of_an_unused_node_is_zero_and_a_wrong_one_is_caught():
+    base = PROBLEMS[1]
+    points = np.vstack([base.mesh.points[:1], [[5.0, 5.0]], base.mesh.points[1:]])
+    cells = np.where(base.mesh.cells > 0, base.mesh.cells + 1, 0)  # node 1: used by no cell
+    problem = Problem("unused node 1", 0, Mesh(points, cells), base.material)
+    pattern, blocks = assembly.stiffness_blocks(problem)
+    diagonal = pattern.diagonal(blocks)
+    assert np.all(diagonal[2:4] == 0.0) and np.all(diagonal[:2] > 0) and np.all(diagonal[4:] > 0)
+    np.testing.assert_array_equal(diagonal, pattern.to_csr(blocks).diagonal())
+    wrong = blocks.copy()
+    wrong[0, 1, 0] += 1.0  # an off-diagonal component of a diagonal block
+    assert np.array_equal(pattern.diagonal(wrong), diagonal)
+    wrong[1, 1, 0] *= 1.0 + 1e-15  # a diagonal component
+    assert not np.array_equal(pattern.diagonal(wrong), diagonal)
+
+
 def test_pattern_is_cached_by_content_and_not_shared_with_results():
     problem = PROBLEMS[3]
     mesh = problem.mesh
