@@ -12,7 +12,8 @@ Every framework assembles its own K, M (consistent and lumped), C and f; then
   on a case's levels (``--case``, ``--levels``, ``--param``, ``--modes``), against the
   oracle (within ``frequency_tolerance``, the eigenproblem's round-off), and for the
   slender cantilever the Richardson limit of the levels against Timoshenko beam theory
-  (``timoshenko_beam``, κ = 5/6; within ``TIMOSHENKO_BAND``) and Euler–Bernoulli's (the
+  (``timoshenko_beam``, κ = 5/6; within ``TIMOSHENKO_BAND``, inconclusive within it
+  widened by the finest level's GCI) and Euler–Bernoulli's (the
   slender limit, reported).
 
 With ``--case-file FILE`` (a case file with a ``[dynamics]`` table, docs/case-files.md)
@@ -32,7 +33,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from .frequencies import TIMOSHENKO_BAND, frequency_limits, frequency_table
+from .frequencies import (
+    DISAGREES,
+    INCONCLUSIVE,
+    TIMOSHENKO_BAND,
+    frequency_limits,
+    frequency_table,
+)
 from .matrix_comparison import FRAMEWORKS, available_frameworks, matrix_comparison
 from .scenes import SCENES
 from .trajectories import trajectory_comparison
@@ -86,12 +93,18 @@ def run(args: argparse.Namespace) -> int:
     frequencies_ = frequency_table(levels, frameworks, args.modes, case=args.case,
                                    params=params)
     limits = frequency_limits(frequencies_)
+    verdicts = limits.get("timoshenko_verdict", pd.Series(dtype=object))
     disagreements = int((~trajectories["agrees"]).sum() + (~frequencies_["agrees"]).sum()
-                        + (~limits.get("agrees_with_timoshenko", pd.Series(dtype=bool))).sum())
+                        + (verdicts == DISAGREES).sum())
+    inconclusive = int((verdicts == INCONCLUSIVE).sum())
     matrix_table = matrices.pivot_table(index=["case", "framework"], columns="matrix",
                                         values="difference", sort=False).reset_index()
     sections = [
-        Section("", [_verdict(disagreements)] + missing),
+        Section("", [_verdict(disagreements)] + missing + (
+            [f"{inconclusive} Richardson limits outside the {TIMOSHENKO_BAND:.1%} band "
+             "around Timoshenko but within it widened by their finest level's GCI: "
+             "inconclusive, not counted as failures (finer --levels decide)"]
+            if inconclusive else [])),
         Section("Matrices against the oracle's (max-norm relative difference)", [matrix_table]),
         Section("Trajectories (implicit Euler, consistent mass; max over time)",
                 [trajectories.drop(columns=["probe_max", "energy_max"])]),

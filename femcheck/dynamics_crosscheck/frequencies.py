@@ -95,10 +95,30 @@ def frequency_table(levels: tuple[int, ...] = (0, 1, 2, 3),
 # Euler–Bernoulli's; a band of 0.2 % separates the two theories from mode 2 on.
 TIMOSHENKO_BAND = 2e-3
 
+#: The verdicts of a limit against Timoshenko (``timoshenko_verdict``).
+AGREES, DISAGREES, INCONCLUSIVE = "agrees", "disagrees", "inconclusive"
+
+
+def timoshenko_verdict(limit_vs_timoshenko: float, gci_fine: float) -> str:
+    """AGREES within TIMOSHENKO_BAND; DISAGREES beyond the band widened by the finest
+    level's GCI; INCONCLUSIVE between the two.
+
+    The GCI bounds the finest level's error (conservatively: safety factor 1.25), and the
+    Richardson limit is no worse in the asymptotic range; from coarse levels that bound
+    exceeds the band (levels 0-2 of the slender cantilever: GCI 3.8 %, the limit 0.39 %
+    below Timoshenko, against 0.06 % above it from levels 2-4), so a limit outside the
+    band is then no evidence that the solid and the beam differ: finer levels decide.
+    """
+    distance = abs(limit_vs_timoshenko)
+    if distance <= TIMOSHENKO_BAND:
+        return AGREES
+    return DISAGREES if distance > TIMOSHENKO_BAND + abs(gci_fine) else INCONCLUSIVE
+
 
 def frequency_limits(table: pd.DataFrame) -> pd.DataFrame:
     """Per framework and mode, the Richardson limit of ω over the table's levels (three at
-    least; the finest three are used) with its order and GCI, against beam theory."""
+    least; the finest three are used) with its order and GCI, against beam theory
+    (``timoshenko_verdict``)."""
     from femcheck.convergence import grid_convergence
 
     rows = []
@@ -122,5 +142,7 @@ def frequency_limits(table: pd.DataFrame) -> pd.DataFrame:
         if "omega_timoshenko" in row:
             row["agrees_with_timoshenko"] = bool(abs(row["limit_vs_timoshenko"])
                                                  <= TIMOSHENKO_BAND)
+            row["timoshenko_verdict"] = timoshenko_verdict(row["limit_vs_timoshenko"],
+                                                           study.gci21)
         rows.append(row)
     return pd.DataFrame(rows)
