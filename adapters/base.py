@@ -73,6 +73,11 @@ class Adapter(ABC):
         versions = {name: distribution_version(name) for name in self.distributions}
         return {**versions, **debian_package_versions(self.debian_packages)}
 
+    def ranks(self, requested: int) -> int:
+        """The MPI ranks one solve takes when ``requested`` are asked for: all of them for
+        an adapter that runs under mpirun ("mpi" among its capabilities), else 1."""
+        return requested if "mpi" in self.capabilities else 1
+
     def can_solve(self, problem: Problem) -> tuple[bool, str]:
         """(True, "") or (False, the capabilities this adapter lacks for ``problem``)."""
         missing = sorted(problem.needs() - self.capabilities)

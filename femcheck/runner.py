@@ -316,7 +316,7 @@ def prewarmed_backend(selection: Selection, use_cache: bool):
     if use_cache or selection.scheduler or selection.workers != "warm" or first not in ADAPTERS:
         return None
     backend = open_backend(selection.workers, None, selection.jobs)
-    backend.prepare(first, selection.n_ranks if "mpi" in ADAPTERS[first].capabilities else 1)
+    backend.prepare(first, ADAPTERS[first]().ranks(selection.n_ranks))
     return backend
 
 
@@ -378,7 +378,7 @@ def _look_up(name, problem, selection, cache, get_adapter, versions: dict
         skip = skip_reason(adapter, problem)
         if skip is not None:
             return failed(name, case, level, skip, status="skipped")
-        n_ranks = selection.n_ranks if "mpi" in adapter.capabilities else 1
+        n_ranks = adapter.ranks(selection.n_ranks)
         options = selection.options.get(name, {})
         if name not in versions:
             versions[name] = adapter.framework_versions()

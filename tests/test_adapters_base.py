@@ -124,3 +124,16 @@ def test_auto_picks_the_same_kind_of_solver_in_every_adapter_and_the_oracle(dim,
         adapter = get_adapter(name)
         kinds = adapter.direct_solvers if direct else adapter.iterative_solvers
         assert adapter.choose_solver({"solver": "auto"}, n_dofs, dim) == kinds[0]
+
+
+def test_an_adapter_takes_the_ranks_asked_for_only_if_it_runs_under_mpirun():
+    from femcheck.adapters.isolation import AdapterDescription, DescribedAdapter
+
+    assert get_adapter("fenicsx").ranks(2) == 2
+    assert get_adapter("reference").ranks(2) == 1 and get_adapter("skfem").ranks(4) == 1
+    # a user's adapter: its capabilities are the description's, set on the instance
+    described = DescribedAdapter.__new__(DescribedAdapter)
+    described.description = AdapterDescription(imported=True, name="mine",
+                                                capabilities=frozenset({"dim3", "mpi"}))
+    described.capabilities = described.description.capabilities
+    assert described.ranks(3) == 3

@@ -88,7 +88,7 @@ def _skip_reason(get_adapter, name: str, solver: str, problem) -> str:
 def _repeat(name, spec, solver, selection: BenchSelection, adapter, label, progress) -> list:
     from femcheck.adapters.isolation import run_isolated
 
-    n_ranks = selection.n_ranks if "mpi" in adapter.capabilities else 1
+    n_ranks = adapter.ranks(selection.n_ranks)
     runs = []
     for k in range(selection.repeats):
         solution = run_isolated(name, spec, {"solver": solver}, timeout=selection.timeout,

@@ -73,7 +73,7 @@ def measure_scale(adapters: list[str], ranks: int, max_dofs: float, rtol: float,
         first_energy = None
         for name in adapters:
             adapter = get_adapter(name)
-            n_ranks = ranks if "mpi" in adapter.capabilities else 1
+            n_ranks = adapter.ranks(ranks)
             skip = skip_reason(adapter, problem)
             if skip is None and not adapter.iterative_solvers:
                 skip = f"{name} has no iterative solver"
