@@ -268,10 +268,15 @@ def solve_kratos(system: KratosSystem, rhs: np.ndarray, A: sp.csr_matrix, b: np.
 
 
 class KratosAdapter(FrameworkMatrices, Adapter):
-    """Kratos assembly and solvers: Skyline LU, Eigen SparseLU, CG + Jacobi, AMGCL CG."""
+    """Kratos assembly and solvers: Eigen SparseLU, Skyline LU, CG + Jacobi, AMGCL CG.
+
+    SparseLU (COLAMD ordering) is the direct default: Skyline LU keeps the band of the
+    node numbering, 24.3 s against 3.9 s on manufactured3d level 3 (14,739 dofs), the
+    default suite's longest solve, for the same solution (2.7e-14 and 3.2e-14 from the
+    oracle's)."""
 
     name = "kratos"
-    direct_solvers = ("skyline-lu", "sparse-lu")
+    direct_solvers = ("sparse-lu", "skyline-lu")
     iterative_solvers = ("cg+jacobi", "cg+amgcl")
     distributions = ("KratosMultiphysics", "KratosStructuralMechanicsApplication",
                      "KratosLinearSolversApplication", "KratosConstitutiveLawsApplication",

@@ -1,7 +1,8 @@
 """Kratos adapter against the oracle: every hand-built Problem and registered case, direct
-(Skyline LU; Eigen SparseLU) to round-off, CG + Jacobi and AMGCL CG within the rtol bound,
-the patch tests exact, node order checked, the load conventions (LINE_LOAD per length,
-the tetrahedron rule) held to the oracle, and the banner kept off stdout."""
+(Eigen SparseLU, the default; Skyline LU) to round-off, CG + Jacobi and AMGCL CG within
+the rtol bound, the patch tests exact, node order checked, the load conventions
+(LINE_LOAD per length, the tetrahedron rule) held to the oracle, and the banner kept off
+stdout."""
 
 from __future__ import annotations
 
@@ -40,6 +41,18 @@ def test_sparse_lu_equals_reference(key):
     solution = get_adapter(ADAPTER).solve(problem_named(key), {"solver": "sparse-lu"})
     assert solution.solver.name == "sparse-lu"
     assert_agrees(solution, reference_solution(key))
+
+
+@pytest.mark.parametrize("key", ["plate-stress", "box-prescribed", "cantilever3d@0"])
+def test_skyline_lu_equals_reference(key):
+    solution = get_adapter(ADAPTER).solve(problem_named(key), {"solver": "skyline-lu"})
+    assert solution.solver.name == "skyline-lu"
+    assert_agrees(solution, reference_solution(key))
+
+
+def test_direct_means_sparse_lu():
+    solution = get_adapter(ADAPTER).solve(problem_named("box"), {"solver": "direct"})
+    assert solution.solver.name == "sparse-lu"
 
 
 @pytest.mark.parametrize("key", ["plate-strain", "box", "manufactured3d@0", "cantilever3d@0"])
