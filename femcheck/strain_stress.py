@@ -132,7 +132,8 @@ class ElementGeometry:
         measures = np.empty(n_cells)
 
         def on(chunk: slice) -> None:
-            gradients[..., chunk], measures[chunk] = gradients_and_measures(points, cells[chunk])
+            gradients_and_measures(points, cells[chunk], out=(gradients[..., chunk],
+                                                              measures[chunk]))
 
         by_chunks(n_cells, on)
         return cls(cells, gradients, _spread(measures, cells, len(points)))

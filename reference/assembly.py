@@ -22,7 +22,7 @@ from femcheck.contracts.problem import Mesh, Problem
 from femcheck.reference import elements, rod, simplex
 from femcheck.reference.material import cross_section, effective_lame
 from femcheck.reference.simplex import local_pairs
-from femcheck.reference.sparsity import NodePairPattern, node_pair_pattern
+from femcheck.reference.sparsity import NodePairPattern, index_type, node_pair_pattern
 
 
 def element_dofs(cells: np.ndarray, dim: int) -> np.ndarray:
@@ -34,8 +34,7 @@ def element_dofs(cells: np.ndarray, dim: int) -> np.ndarray:
 def assemble(element_matrices: np.ndarray, dofs: np.ndarray, n_dofs: int) -> sp.csr_matrix:
     """Sum element matrices (n_cells, m, m) at the rows/columns ``dofs`` (n_cells, m)."""
     m = dofs.shape[1]
-    index_type = np.int32 if n_dofs < np.iinfo(np.int32).max else np.int64
-    dofs = dofs.astype(index_type, copy=False)
+    dofs = dofs.astype(index_type(n_dofs), copy=False)
     rows = np.broadcast_to(dofs[:, :, None], (dofs.shape[0], m, m)).ravel()
     cols = np.broadcast_to(dofs[:, None, :], (dofs.shape[0], m, m)).ravel()
     matrix = sp.coo_matrix((element_matrices.ravel(), (rows, cols)), shape=(n_dofs, n_dofs))

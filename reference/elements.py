@@ -34,17 +34,19 @@ def measures(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
 CHUNK_CELLS = 16_384
 
 
-def gradients_and_measures(points: np.ndarray, cells: np.ndarray
+def gradients_and_measures(points: np.ndarray, cells: np.ndarray,
+                           out: tuple[np.ndarray, np.ndarray] | None = None
                            ) -> tuple[np.ndarray, np.ndarray]:
     """(G, unsigned measures) with the signed measures computed once for both.
 
     Computed CHUNK_CELLS cells at a time: every element is computed on its own, so the
-    values are those of one call on all cells, bit for bit.
+    values are those of one call on all cells, bit for bit. ``out``: arrays of those shapes
+    to write them into (a caller filling its own arrays slice by slice, without copies).
     """
     module = _module(points)
     n_cells = cells.shape[0]
-    G = np.empty((points.shape[1], cells.shape[1], n_cells))
-    measure = np.empty(n_cells)
+    G, measure = out if out is not None else (
+        np.empty((points.shape[1], cells.shape[1], n_cells)), np.empty(n_cells))
     for start in range(0, max(n_cells, 1), CHUNK_CELLS):
         chunk = slice(start, start + CHUNK_CELLS)
         signed = signed_measures(points, cells[chunk])

@@ -70,9 +70,9 @@ class NodePairPattern:
         (an unused node's entries are 0, as in the matrix)."""
         self._check_blocks(blocks)
         diagonal = np.zeros((self.n_nodes, self.dim))
-        rows = self.block_indices[self.block_source < self.n_diagonal]  # diagonal pairs (i, i)
+        used = np.flatnonzero(np.diff(self.block_indptr))  # diagonal block k: k-th used node
         components = np.arange(self.dim)
-        diagonal[rows] = blocks[components, components, : self.n_diagonal].T
+        diagonal[used] = blocks[components, components, : self.n_diagonal].T
         return diagonal.ravel()
 
     def _check_blocks(self, blocks: np.ndarray) -> None:
@@ -141,7 +141,7 @@ def _upper_blocks(sorted_cells: np.ndarray, n_nodes: int):
     """
     a, b = local_pairs(sorted_cells.shape[1])
     n_diagonal_pairs = sorted_cells.shape[1]
-    nodes = np.ascontiguousarray(sorted_cells.T, dtype=np.int64)  # row k: local node k
+    nodes = sorted_cells.T.astype(np.int64, copy=False)  # row k: local node k
     pair_block = np.empty((len(a), sorted_cells.shape[0]), dtype=np.intp)
     used = np.zeros(n_nodes, dtype=bool)
     used[nodes.ravel()] = True
@@ -158,7 +158,7 @@ def _upper_blocks(sorted_cells: np.ndarray, n_nodes: int):
     return pair_block, used_nodes, lo, hi
 
 
-def _index_type(largest: int) -> type:
+def index_type(largest: int) -> type:
     """int32 when every index fits, else int64."""
     return np.int32 if largest < np.iinfo(np.int32).max else np.int64
 
@@ -169,16 +169,16 @@ def build_pattern(cells: np.ndarray, n_nodes: int, dim: int) -> NodePairPattern:
     pair_block, used_nodes, lo, hi = _upper_blocks(sorted_cells, n_nodes)
     n_diagonal, n_edges = len(used_nodes), len(lo)
     n_blocks = n_diagonal + n_edges
-    index_type = _index_type(max(n_blocks + n_edges, n_nodes))
+    index_dtype = index_type(max(n_blocks + n_edges, n_nodes))
     # The node pairs of the full matrix, in the order [mirrored (hi, lo), diagonal (i, i),
     # upper (lo, hi)], each with the block it reads (numbered as in to_csr's table). The
     # edges are sorted by (lo, hi), so a stable counting sort by row (scipy's COO → CSR,
     # which carries each pair's block along as its data) leaves every row's pairs in
     # increasing column order.
-    rows = np.concatenate([hi, used_nodes, lo]).astype(index_type)
-    cols = np.concatenate([lo, used_nodes, hi]).astype(index_type)
-    source = np.concatenate([np.arange(n_blocks, n_blocks + n_edges, dtype=index_type),
-                             np.arange(n_blocks, dtype=index_type)])
+    rows = np.concatenate([hi, used_nodes, lo]).astype(index_dtype)
+    cols = np.concatenate([lo, used_nodes, hi]).astype(index_dtype)
+    source = np.concatenate([np.arange(n_blocks, n_blocks + n_edges, dtype=index_dtype),
+                             np.arange(n_blocks, dtype=index_dtype)])
     graph = sp.csr_matrix((source, (rows, cols)), shape=(n_nodes, n_nodes))
     block_indptr, block_indices, block_source = graph.indptr, graph.indices, graph.data
     for array in (sorted_cells, pair_block, block_indptr, block_indices, block_source):

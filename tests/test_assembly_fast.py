@@ -223,6 +223,18 @@ def test_gradients_and_measures_share_one_signed_measure():
         np.testing.assert_array_equal(measure, elements.measures(mesh.points, mesh.cells))
 
 
+def test_gradients_and_measures_in_chunks_and_into_given_arrays_are_the_same_bits(monkeypatch):
+    mesh = PROBLEMS[3].mesh
+    G, measure = elements.gradients_and_measures(mesh.points, mesh.cells)
+    monkeypatch.setattr(elements, "CHUNK_CELLS", 7)  # several chunks, the last one short
+    assert mesh.n_cells > 2 * 7 and mesh.n_cells % 7
+    out = (np.full_like(G, np.nan), np.full_like(measure, np.nan))
+    returned = elements.gradients_and_measures(mesh.points, mesh.cells, out=out)
+    assert returned[0] is out[0] and returned[1] is out[1]
+    np.testing.assert_array_equal(out[0], G)
+    np.testing.assert_array_equal(out[1], measure)
+
+
 def test_l_block_and_m_from_l_are_the_slides_blocks_of_each_element():
     """Per element, the running path's blocks equal the dense L and M of the test oracle."""
     from slide_element_matrices import l_matrix, m_matrix

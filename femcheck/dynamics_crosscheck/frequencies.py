@@ -140,9 +140,8 @@ def frequency_limits(table: pd.DataFrame) -> pd.DataFrame:
                 row |= {column: value,
                         f"limit_vs_{theory}": limit / value - 1 if limit else np.nan}
         if "omega_timoshenko" in row:
-            row["agrees_with_timoshenko"] = bool(abs(row["limit_vs_timoshenko"])
-                                                 <= TIMOSHENKO_BAND)
             row["timoshenko_verdict"] = timoshenko_verdict(row["limit_vs_timoshenko"],
                                                            study.gci21)
+            row["agrees_with_timoshenko"] = row["timoshenko_verdict"] == AGREES
         rows.append(row)
     return pd.DataFrame(rows)
