@@ -271,9 +271,9 @@ class KratosAdapter(FrameworkMatrices, Adapter):
     """Kratos assembly and solvers: Eigen SparseLU, Skyline LU, CG + Jacobi, AMGCL CG.
 
     SparseLU (COLAMD ordering) is the direct default: Skyline LU keeps the band of the
-    node numbering, 24.3 s against 3.9 s on manufactured3d level 3 (14,739 dofs), the
-    default suite's longest solve, for the same solution (2.7e-14 and 3.2e-14 from the
-    oracle's)."""
+    node numbering, a 23.3 s solve against 2.7-2.8 s on manufactured3d level 3 (14,739
+    dofs; 24.6 s against 4.0 s with mesh and assembly), the default suite's longest solve,
+    for the same solution (3.2e-14 and 2.7e-14 from the oracle's)."""
 
     name = "kratos"
     direct_solvers = ("sparse-lu", "skyline-lu")
