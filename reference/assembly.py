@@ -46,12 +46,12 @@ def mesh_pattern(mesh: Mesh) -> NodePairPattern:
     return node_pair_pattern(mesh.cells, mesh.n_nodes, mesh.dim)
 
 
-def partial_connection_blocks(mesh: Mesh, thickness: float = 1.0
-                              ) -> tuple[NodePairPattern, np.ndarray, np.ndarray]:
-    """(pattern, J^λ, J^μ) as summed node-pair blocks (dim, dim, n_blocks) of the pattern.
+def lambda_connection_blocks(mesh: Mesh, thickness: float = 1.0
+                             ) -> tuple[NodePairPattern, np.ndarray]:
+    """(pattern, J^λ) as summed node-pair blocks (dim, dim, n_blocks) of the pattern.
 
     J[p, q, u] is component (p, q) of upper node-pair block u: Σ_e of the element's
-    L_pq (or M_pq) at that pair. ``thickness``: the cross-section factor h in 2D.
+    L_pq at that pair. ``thickness``: the cross-section factor h in 2D.
     """
     pattern = mesh_pattern(mesh)
     G, measure = elements.gradients_and_measures(mesh.points, pattern.sorted_cells)
@@ -59,11 +59,20 @@ def partial_connection_blocks(mesh: Mesh, thickness: float = 1.0
     dim = mesh.dim
     J_lambda = np.empty((dim, dim, pattern.n_blocks))
     L_pq = np.empty(pattern.pair_block.shape)  # one block of L at a time, for all elements
+    weighted = np.empty(G.shape[1:])
     for p in range(dim):
-        weighted = G[p] * measure  # g_p|V|
+        np.multiply(G[p], measure, out=weighted)  # g_p|V|
         for q in range(dim):
             simplex.l_block(weighted, G[q], out=L_pq)  # L_pq = g_p g_qᵀ|V| per element
             J_lambda[p, q] = pattern.sum_pairs(L_pq)  # J^λ = Σ_e PᵀLP, block (p, q)
+    return pattern, J_lambda
+
+
+def partial_connection_blocks(mesh: Mesh, thickness: float = 1.0
+                              ) -> tuple[NodePairPattern, np.ndarray, np.ndarray]:
+    """(pattern, J^λ, J^μ) as summed node-pair blocks (dim, dim, n_blocks) of the pattern
+    (J^μ: the same of M_pq)."""
+    pattern, J_lambda = lambda_connection_blocks(mesh, thickness)
     return pattern, J_lambda, simplex.m_from_l(J_lambda)  # J^μ = Σ_e PᵀMP
 
 
@@ -94,13 +103,8 @@ def stiffness_blocks(problem: Problem) -> tuple[NodePairPattern, np.ndarray]:
     if mesh.dim == 1:
         return _rod_stiffness_blocks(problem)
     lam, mu = effective_lame(problem.material)
-    pattern, J_lambda, J_mu = partial_connection_blocks(
-        mesh, cross_section(problem.material, mesh.dim))
-    K = J_mu
-    K *= mu
-    J_lambda *= lam
-    K += J_lambda  # K = λJ^λ + μJ^μ, block by block (in place: no temporaries)
-    return pattern, K
+    pattern, J_lambda = lambda_connection_blocks(mesh, cross_section(problem.material, mesh.dim))
+    return pattern, simplex.lame_combination(J_lambda, lam, mu)  # λJ^λ + μJ^μ, in J^λ
 
 
 def stiffness_matrix(problem: Problem) -> sp.csr_matrix:

@@ -49,7 +49,8 @@ def lagrange_system(K: sp.spmatrix, f: np.ndarray, dofs: np.ndarray, values: np.
 
 
 def elimination_system(K: sp.spmatrix, f: np.ndarray, dofs: np.ndarray, values: np.ndarray,
-                       scale: float = 1.0) -> tuple[sp.csr_matrix, np.ndarray]:
+                       scale: float = 1.0, overwrite_K: bool = False
+                       ) -> tuple[sp.csr_matrix, np.ndarray]:
     """K with constrained rows/columns zeroed and s on their diagonal, and its RHS.
 
     With s = 1 this is the ETH slides' system (1 on the diagonal, ū on the right). The
@@ -58,11 +59,15 @@ def elimination_system(K: sp.spmatrix, f: np.ndarray, dofs: np.ndarray, values: 
     ‖b − Au‖/‖b‖ is unit-consistent instead of mixing displacements with forces (found by
     the scale-invariance study: at E = 1e-3, CG stopped early on the ū rows).
 
-    The entries are zeroed in a copy of K's CSR data and then dropped (with any zero K
-    stored), which gives the matrix diag(free)·K·diag(free) + s·diag(constrained) exactly,
-    ~10× faster than forming those products.
+    The entries are zeroed in K's CSR data and then dropped (with any zero K stored),
+    which gives the matrix diag(free)·K·diag(free) + s·diag(constrained) exactly, ~10×
+    faster than forming those products. overwrite_K: do it in K's own arrays (K, a CSR
+    matrix, is then the returned matrix; ``stiffness_product`` recovers K u from it and
+    K's constrained rows), instead of in a copy: the oracle's assembly phase saves a
+    matrix-sized copy that a fresh process would pay to fault in.
     """
-    K = sp.csr_matrix(K)
+    if not (overwrite_K and sp.isspmatrix_csr(K)):
+        K = sp.csr_matrix(K, copy=True)
     n = K.shape[0]
     constrained = np.zeros(n, dtype=bool)
     constrained[dofs] = True
@@ -70,28 +75,42 @@ def elimination_system(K: sp.spmatrix, f: np.ndarray, dofs: np.ndarray, values: 
     prescribed[dofs] = values
     rhs = f - K @ prescribed if np.any(values) else np.array(f, dtype=float)
     rhs[dofs] = scale * values
-    data = np.where(constrained[K.indices], 0.0, K.data)  # the constrained columns
+    K.data[constrained[K.indices]] = 0.0  # the constrained columns
     rows = np.flatnonzero(constrained)
     counts = np.diff(K.indptr)[rows]
     # the stored entries of the constrained rows: their index ranges, concatenated
     entries = np.arange(counts.sum()) + np.repeat(K.indptr[rows] - np.cumsum(counts) + counts,
                                                    counts)
-    data[entries] = 0.0
+    K.data[entries] = 0.0
     on_diagonal = entries[K.indices[entries] == np.repeat(rows, counts)]
-    K_mod = sp.csr_matrix((data, K.indices.copy(), K.indptr.copy()), shape=K.shape)
     if on_diagonal.size == rows.size:
-        K_mod.data[on_diagonal] = scale
+        K.data[on_diagonal] = scale
     else:  # a constrained dof without a stored diagonal entry (an unused node): add it
-        K_mod = K_mod + sp.diags(scale * constrained.astype(float), format="csr")
-    K_mod.eliminate_zeros()
-    return K_mod, rhs
+        K = K + sp.diags(scale * constrained.astype(float), format="csr")
+    K.eliminate_zeros()
+    return K, rhs
 
 
-def reactions_from_residual(K: sp.spmatrix, u: np.ndarray, f: np.ndarray, dofs: np.ndarray
-                            ) -> np.ndarray:
+def stiffness_product(K_mod: sp.spmatrix, constrained_rows: sp.spmatrix, dofs: np.ndarray,
+                      u: np.ndarray) -> np.ndarray:
+    """K u from the eliminated matrix and K's constrained rows C = K[dofs], for any u.
+
+    K differs from K_mod only in the constrained rows (C) and columns (Cᵀ, K being
+    symmetric): at a free row, (K u)_i = (K_mod u)_i + Σ_c K_ic u_c; at a constrained one,
+    (K u)_c = (C u)_c. Where u is 0 at the constrained dofs every term is one ``K @ u``
+    sums, to the bit.
+    """
+    product = K_mod @ u
+    if np.any(u[dofs]):
+        product += constrained_rows.T @ u[dofs]
+    product[dofs] = constrained_rows @ u
+    return product
+
+
+def reactions_from_residual(Ku: np.ndarray, f: np.ndarray, dofs: np.ndarray) -> np.ndarray:
     """Reaction forces K u − f_ext at the constrained dofs, zero elsewhere, (n_dofs,)."""
     reactions = np.zeros_like(f)
-    reactions[dofs] = (K @ u - f)[dofs]
+    reactions[dofs] = Ku[dofs] - f[dofs]
     return reactions
 
 

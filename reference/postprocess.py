@@ -12,7 +12,6 @@ Clapeyron's theorem gives W = 2U; with non-zero prescribed values uᵀKu = W + r
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 
 from femcheck.contracts.problem import Material
 from femcheck.reference import elements
@@ -26,9 +25,10 @@ VOIGT_PAIRS = {
 }
 
 
-def strain_energy(K: sp.spmatrix, u: np.ndarray) -> float:
-    """U = ½ uᵀKu for a flat node-major u."""
-    return 0.5 * float(u @ (K @ u))
+def strain_energy(Ku: np.ndarray, u: np.ndarray) -> float:
+    """U = ½ uᵀKu for a flat node-major u, from the product K u (reference.solve has it
+    from the eliminated system, without K)."""
+    return 0.5 * float(u @ Ku)
 
 
 def external_work(f: np.ndarray, u: np.ndarray) -> float:

@@ -62,6 +62,29 @@ def m_from_l(L: np.ndarray) -> np.ndarray:
     return M
 
 
+def lame_combination(L: np.ndarray, lam: float, mu: float) -> np.ndarray:
+    """K = λL + μM with M = ``m_from_l(L)``, written over L (no second array: the caller's
+    L is 42 MB at 4e5 tetrahedra, and a fresh process pays to fault a copy in).
+
+    The same operations as ``mu * m_from_l(L) + lam * L``, to the bit: K_pq = μL_qp + λL_pq
+    off the diagonal (the pair (p, q), (q, p) is combined together, from a copy of one),
+    K_pp = μ(L_pp + Σ_r L_rr) + λL_pp.
+    """
+    trace = np.trace(L, axis1=0, axis2=1)  # Σ_r L_rr, before any diagonal block changes
+    for p in range(L.shape[0]):
+        for q in range(p + 1, L.shape[0]):
+            L_pq = L[p, q].copy()
+            L[p, q] *= lam
+            L[p, q] += mu * L[q, p]
+            L[q, p] *= lam
+            L[q, p] += mu * L_pq
+        lam_L_pp = lam * L[p, p]
+        L[p, p] += trace
+        L[p, p] *= mu
+        L[p, p] += lam_L_pp
+    return L
+
+
 def scalar_mass(measure: np.ndarray, n_vertices: int) -> np.ndarray:
     """∫ N_i N_j over a simplex of the given measure: measure/(n(n+1))·(1 + δ_ij).
 

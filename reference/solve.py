@@ -46,15 +46,25 @@ def _choose_solver(solver: str, dirichlet: str, n_dofs: int, dim: int) -> str:
 
 @dataclass(frozen=True)
 class StaticSystem:
-    """What the "assembly" phase produces: K, f_ext, the constrained dofs, the scale s of
-    the constraint rows and the system A x = b to solve (saddle point or eliminated)."""
+    """What the "assembly" phase produces: f_ext, the constrained dofs, the scale s of the
+    constraint rows, the system A x = b to solve (saddle point or eliminated) and K's
+    constrained rows. K itself is kept for the saddle point only: elimination forms A in
+    K's own arrays (a second 9.7e6-entry matrix at 2e5 dofs is 117 MB for a fresh process
+    to fault in), and ``stiffness_times`` recovers K u exactly from A and those rows."""
 
-    K: sp.csr_matrix
     f: np.ndarray
     dofs: np.ndarray
     scale: float
     A: sp.spmatrix
     b: np.ndarray
+    constrained_rows: sp.csr_matrix
+    K: sp.csr_matrix | None
+
+    def stiffness_times(self, u: np.ndarray) -> np.ndarray:
+        """K u for a flat node-major u."""
+        if self.K is not None:
+            return self.K @ u
+        return constraints.stiffness_product(self.A, self.constrained_rows, self.dofs, u)
 
 
 def static_system(problem: Problem, dirichlet: str = "lagrange") -> StaticSystem:
@@ -64,11 +74,13 @@ def static_system(problem: Problem, dirichlet: str = "lagrange") -> StaticSystem
     f = external_force(problem)
     dofs, values = constrained_dofs(problem)
     scale = constraints.constraint_scale(K, pattern.diagonal(blocks))
+    del blocks  # freed before the constrained system: a lower peak of memory
+    constrained_rows = K[dofs]
     if dirichlet == "lagrange":
         A, b = constraints.lagrange_system(K, f, dofs, values, scale)
-    else:
-        A, b = constraints.elimination_system(K, f, dofs, values, scale)
-    return StaticSystem(K, f, dofs, scale, A, b)
+        return StaticSystem(f, dofs, scale, A, b, constrained_rows, K)
+    A, b = constraints.elimination_system(K, f, dofs, values, scale, overwrite_K=True)
+    return StaticSystem(f, dofs, scale, A, b, constrained_rows, None)
 
 
 def solve(problem: Problem, dirichlet: str = "lagrange", solver: str = "auto",
@@ -90,7 +102,7 @@ def solve(problem: Problem, dirichlet: str = "lagrange", solver: str = "auto",
 
     start = time.perf_counter()
     system = static_system(problem, dirichlet)
-    K, f, dofs, scale = system.K, system.f, system.dofs, system.scale
+    f, dofs, scale = system.f, system.dofs, system.scale
     timings["assembly"] = time.perf_counter() - start
 
     start = time.perf_counter()
@@ -103,11 +115,12 @@ def solve(problem: Problem, dirichlet: str = "lagrange", solver: str = "auto",
 
     start = time.perf_counter()
     u = x[:n_dofs]
+    Ku = system.stiffness_times(u)
     if dirichlet == "lagrange":
         reactions = constraints.reactions_from_multipliers(scale * x[n_dofs:], dofs, n_dofs)
     else:
-        reactions = constraints.reactions_from_residual(K, u, f, dofs)
-    energy = postprocess.strain_energy(K, u)
+        reactions = constraints.reactions_from_residual(Ku, f, dofs)
+    energy = postprocess.strain_energy(Ku, u)
     work = postprocess.external_work(f, u)
     timings["postprocess"] = time.perf_counter() - start
 

@@ -10,11 +10,12 @@ sorted, the local pair (a ≤ b) of a cell always lands in the upper block
 
 The pattern also holds the block structure of the full matrix: every node pair (i, j)
 sharing a cell, rows sorted by column, and for each the upper block it reads (transposed
-for the mirrored blocks j > i). A matrix is then one gather of the summed upper blocks and
-scipy's BSR → CSR conversion (node-major dofs, dof = node*dim + component, sorted column
-indices). It has exactly the entries a COO → CSR conversion of the element matrices would
-produce (explicit zeros included). Only node-level arrays are kept: a tenth of the
-matrix's entries, which a fresh process (every isolated solve) must also fault in.
+for the mirrored blocks j > i). A matrix is then read from the summed upper blocks and
+converted by scipy's BSR → CSR, a chunk of block rows at a time (node-major dofs,
+dof = node*dim + component, sorted column indices). It has exactly the entries a COO → CSR
+conversion of the element matrices would produce (explicit zeros included). Only
+node-level arrays are kept: a tenth of the matrix's entries, which a fresh process (every
+isolated solve) must also fault in.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ from femcheck.reference.simplex import local_pairs
 
 #: Patterns kept (least recently used dropped first): a 384k-tetrahedron one is ~0.06 GB.
 CACHE_SIZE = 4
+#: Block rows per chunk of ``NodePairPattern.to_csr`` (a few MB of temporaries).
+ROWS_PER_CHUNK = 4096
 _cache: OrderedDict[tuple, "NodePairPattern"] = OrderedDict()
 
 
@@ -81,22 +84,46 @@ class NodePairPattern:
                              f"{(self.dim, self.dim, self.n_blocks)}")
 
     def to_csr(self, blocks: np.ndarray) -> sp.csr_matrix:
-        """The full symmetric matrix from summed upper blocks (dim, dim, n_blocks)."""
+        """The full symmetric matrix from summed upper blocks (dim, dim, n_blocks).
+
+        Built ROWS_PER_CHUNK block rows at a time, straight into the matrix's own arrays:
+        each chunk's blocks are read from ``blocks`` (an edge's mirrored place reads its
+        transpose, a diagonal block's lower half its upper half, so every matrix is
+        symmetric to the last bit) and converted by scipy's BSR → CSR. No matrix-sized
+        temporary: a fresh process pays ~1 ms per MB it first touches on these machines.
+        """
         self._check_blocks(blocks)
-        dim = self.dim
-        # every block the matrix holds, as dim×dim matrices: the upper ones, then the
-        # transposes of the edge blocks for their mirrored places (j, i)
-        table = np.empty((2 * self.n_blocks - self.n_diagonal, dim, dim))
-        upper = table[: self.n_blocks]
-        upper[...] = np.moveaxis(blocks, 2, 0)
-        for p in range(dim):  # a diagonal block's lower half reads its upper half, so every
-            for q in range(p + 1, dim):  # matrix is symmetric to the last bit
-                upper[: self.n_diagonal, q, p] = upper[: self.n_diagonal, p, q]
-        table[self.n_blocks:] = upper[self.n_diagonal:].transpose(0, 2, 1)
-        data = table[self.block_source]
-        del table, upper  # freed before the conversion allocates the matrix: a lower peak
-        matrix = sp.bsr_matrix((data, self.block_indices, self.block_indptr),
-                               shape=(self.n_dofs, self.n_dofs), blocksize=(dim, dim)).tocsr()
+        dim, n_blocks, n_diagonal = self.dim, self.n_blocks, self.n_diagonal
+        flat = blocks.reshape(-1)
+        r, c = np.divmod(np.arange(dim * dim), dim)
+        # where component (r, c) of an entry's block is in ``flat``, for an upper block,
+        # a mirrored edge and a diagonal block (the kinds 0, 1, 2 below)
+        offsets = n_blocks * np.stack([r * dim + c, c * dim + r,
+                                       np.minimum(r, c) * dim + np.maximum(r, c)])
+        size = dim * dim
+        data = np.empty(size * self.block_indices.size)
+        index_dtype = index_type(max(data.size, self.n_dofs))  # scipy's rule for both
+        indices = np.empty(data.size, dtype=index_dtype)
+        indptr = np.empty(self.n_dofs + 1, dtype=index_dtype)
+        indptr[0] = 0
+        block_indptr = self.block_indptr
+        for first in range(0, self.n_nodes, ROWS_PER_CHUNK):
+            last = min(first + ROWS_PER_CHUNK, self.n_nodes)
+            start, stop = block_indptr[first], block_indptr[last]
+            source = self.block_source[start:stop]
+            mirrored = source >= n_blocks
+            kind = mirrored.view(np.int8) + 2 * (source < n_diagonal)
+            where = offsets[kind]
+            where += (source - (n_blocks - n_diagonal) * mirrored)[:, None]  # upper block
+            chunk = sp.bsr_matrix((flat.take(where).reshape(-1, dim, dim),
+                                   self.block_indices[start:stop],
+                                   block_indptr[first:last + 1] - start),
+                                  shape=(dim * (last - first), self.n_dofs),
+                                  blocksize=(dim, dim)).tocsr()
+            data[size * start: size * stop] = chunk.data
+            indices[size * start: size * stop] = chunk.indices
+            indptr[dim * first + 1: dim * last + 1] = chunk.indptr[1:] + size * start
+        matrix = sp.csr_matrix((data, indices, indptr), shape=(self.n_dofs, self.n_dofs))
         matrix.has_sorted_indices = True  # BSR → CSR keeps each row's block order
         return matrix
 
@@ -181,8 +208,10 @@ def build_pattern(cells: np.ndarray, n_nodes: int, dim: int) -> NodePairPattern:
                              np.arange(n_blocks, dtype=index_dtype)])
     graph = sp.csr_matrix((source, (rows, cols)), shape=(n_nodes, n_nodes))
     block_indptr, block_indices, block_source = graph.indptr, graph.indices, graph.data
-    for array in (sorted_cells, pair_block, block_indptr, block_indices, block_source):
-        array.flags.writeable = False  # shared by every matrix of this mesh
+    # shared by every matrix of this mesh; pair_block stays writeable because np.bincount
+    # copies a read-only index array (numpy 1.24: 33 MB and 3 ms a call at 4e5 tetrahedra)
+    for array in (sorted_cells, block_indptr, block_indices, block_source):
+        array.flags.writeable = False
     return NodePairPattern(n_nodes, dim, sorted_cells, pair_block, n_blocks, n_diagonal,
                            block_indptr, block_indices, block_source)
 

@@ -272,3 +272,26 @@ def test_blocks_of_the_wrong_shape_are_refused():
     pattern = assembly.mesh_pattern(PROBLEMS[1].mesh)
     with pytest.raises(ValueError, match="blocks of shape"):
         pattern.to_csr(np.zeros((3, 3, pattern.n_blocks)))
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_lame_combination_in_place_is_mu_m_plus_lambda_l_to_the_bit(dim):
+    rng = np.random.default_rng(3)
+    L = rng.standard_normal((dim, dim, 50))
+    lam, mu = 1.7e7, 0.6e7
+    expected = mu * simplex.m_from_l(L) + lam * L
+    combined = simplex.lame_combination(L.copy(), lam, mu)
+    np.testing.assert_array_equal(combined, expected)
+    swapped = simplex.lame_combination(L.copy(), mu, lam)  # λ and μ exchanged: caught
+    assert not np.allclose(swapped, expected, rtol=1e-3)
+
+
+@pytest.mark.parametrize("problem", PROBLEMS, ids=IDS)
+def test_matrix_built_in_chunks_of_block_rows_is_the_same_bits(problem, monkeypatch):
+    pattern, blocks = assembly.stiffness_blocks(problem)
+    whole = pattern.to_csr(blocks)
+    monkeypatch.setattr(sparsity, "ROWS_PER_CHUNK", 3)  # several chunks, the last one short
+    assert problem.mesh.n_nodes > 2 * 3
+    chunked = pattern.to_csr(blocks)
+    for array in ("indptr", "indices", "data"):
+        np.testing.assert_array_equal(getattr(chunked, array), getattr(whole, array))

@@ -13,7 +13,7 @@ import scipy.sparse as sp
 from femcheck.contracts.problem import Dirichlet, Material, Problem, Traction
 from femcheck.contracts.validation import constrained_dofs
 from femcheck.reference.assembly import stiffness_matrix
-from femcheck.reference.constraints import constraint_scale, elimination_system
+from femcheck.reference.constraints import constraint_scale, elimination_system, stiffness_product
 from femcheck.reference.loads import external_force
 from femcheck.reference.samples import box_mesh, rectangle_mesh
 
@@ -65,3 +65,33 @@ def test_a_constrained_dof_without_a_stored_diagonal_still_gets_s():
     K_mod, rhs = elimination_system(K, np.zeros(3), np.array([0, 2]), np.array([0.5, 0.0]), 4.0)
     np.testing.assert_array_equal(K_mod.toarray(), [[4.0, 0, 0], [0, 2.0, 0], [0, 0, 4.0]])
     np.testing.assert_array_equal(rhs, [2.0, 0.5, 0.0])  # s·ū on row 0, −K[1, 0]·ū on row 1
+
+
+@pytest.mark.parametrize("problem", list(problems()), ids=lambda p: p.name)
+def test_elimination_in_k_own_arrays_is_the_same_system(problem):
+    K, f = stiffness_matrix(problem), external_force(problem)
+    dofs, values = constrained_dofs(problem)
+    scale = constraint_scale(K)
+    expected, expected_rhs = elimination_system(K, f, dofs, values, scale)
+    K_mod, rhs = elimination_system(K, f, dofs, values, scale, overwrite_K=True)
+    assert K_mod is K  # formed in place: no second matrix
+    for array in ("indptr", "indices", "data"):
+        np.testing.assert_array_equal(getattr(K_mod, array), getattr(expected, array))
+    np.testing.assert_array_equal(rhs, expected_rhs)
+
+
+@pytest.mark.parametrize("problem", list(problems()), ids=lambda p: p.name)
+def test_stiffness_product_recovers_k_u_from_the_eliminated_system(problem):
+    K, f = stiffness_matrix(problem), external_force(problem)
+    dofs, values = constrained_dofs(problem)
+    rows = K[dofs]
+    K_mod, _ = elimination_system(K, f, dofs, values, constraint_scale(K))
+    u = np.random.default_rng(4).standard_normal(K.shape[0])  # non-zero at the constrained dofs
+    # the same products summed in another order: round-off of the largest term
+    tolerance = 1e-14 * np.abs(K).max() * np.abs(u).max()
+    np.testing.assert_allclose(stiffness_product(K_mod, rows, dofs, u), K @ u, rtol=0,
+                               atol=tolerance)
+    u[dofs] = 0.0  # zero there: every term is one K @ u sums, so the same bits
+    np.testing.assert_array_equal(stiffness_product(K_mod, rows, dofs, u), K @ u)
+    wrong = stiffness_product(K_mod, rows[::-1], dofs, u)  # rows of other dofs: caught
+    assert np.abs(wrong - K @ u).max() > 1e3 * tolerance
