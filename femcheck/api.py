@@ -16,6 +16,10 @@
     result.passed        # no check failed
     result.report        # the report's index.md
 
+    motion = api.dynamics("beam.toml", adapters=["skfem"])   # a case file's [dynamics]
+    motion.trajectories  # one row per level × framework, against the oracle's
+    motion.passed
+
 A run is isolated like ``femcheck run``: every adapter solves in a child process, which
 rebuilds the Problem by importing the factory (``module:function``) and calling it with the
 level. So the factory must be importable: a function of a module on the path, or of the
@@ -29,6 +33,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -265,6 +270,77 @@ def run(problems: str | Callable[..., Problem] | Sequence[str | Callable[..., Pr
     return Result(result, index)
 
 
+@dataclass
+class DynamicsResult:
+    """A finished dynamics cross-check: its tables as DataFrames, the verdict and the report
+    folder. ``check`` is femcheck.dynamics_crosscheck's own record of it."""
+
+    check: object  # femcheck.dynamics_crosscheck.DynamicsCheck
+    report: Path
+
+    @property
+    def matrices(self) -> pd.DataFrame:
+        """One row per scene × framework × matrix (K, M, lumped M, C, f): the max-norm
+        relative difference to the oracle's."""
+        return self.check.tables["matrices"]
+
+    @property
+    def trajectories(self) -> pd.DataFrame:
+        """One row per scene × level × framework: probe and energy differences over time
+        to the oracle's, their tolerance, ``agrees``."""
+        return self.check.tables["trajectories"]
+
+    @property
+    def frequencies(self) -> pd.DataFrame:
+        """One row per level × framework × mode: ω, its difference to the oracle's,
+        ``agrees``."""
+        return self.check.tables["frequencies"]
+
+    @property
+    def limits(self) -> pd.DataFrame:
+        """The frequencies' Richardson limits against beam theory (a built-in case with
+        three levels or more; empty otherwise)."""
+        return self.check.tables.get("frequency_limits", pd.DataFrame())
+
+    @property
+    def passed(self) -> bool:
+        """No trajectory, frequency or Richardson limit disagrees beyond its tolerance."""
+        return self.check.passed
+
+
+def dynamics(case_file: str | Path | None = None, *, case: str = "slender_cantilever",
+             levels: Sequence[int] | None = None, adapters: Sequence[str] | None = None,
+             modes: int = 3, params: dict | None = None,
+             report_dir: str | Path = "femcheck-dynamics-report") -> DynamicsResult:
+    """Cross-check the frameworks' dynamics against the oracle's, as ``femcheck dynamics``.
+
+    Without ``case_file``: every framework's K, M, C and f on the built-in scenes, one
+    integrator's trajectories on them, and the natural frequencies of ``case`` (with
+    ``params``) at ``levels`` (default 0, 1, 2, 3). With ``case_file`` (a case file with a
+    ``[dynamics]`` table): its matrices, trajectory and frequencies at ``levels`` (default
+    all of its levels). adapters: the frameworks besides the oracle (default: every
+    available one that assembles its own matrices). report_dir: the report folder
+    (replaced whole). Raises femcheck.usage.UsageError naming a bad case, level,
+    parameter, framework or case-file key.
+    """
+    from femcheck import dynamics_crosscheck
+    from femcheck.run_report.staging import publish_report_folder, stage_report_folder
+
+    folder = Path(report_dir)
+    staging = stage_report_folder(folder)  # an unusable folder fails before any solve
+    try:
+        if case_file is not None:
+            check = dynamics_crosscheck.check_case_file(case_file, levels, adapters, modes)
+        else:
+            check = dynamics_crosscheck.check_case(case, levels, adapters, modes, params)
+        dynamics_crosscheck.write_report(check, staging)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    publish_report_folder(staging, folder)
+    return DynamicsResult(check, folder / "index.md")
+
+
 def _module_folder(spec: str) -> Path:
     import importlib
 
@@ -272,6 +348,6 @@ def _module_folder(spec: str) -> Path:
     return Path(module.__file__).resolve().parent
 
 
-__all__ = ["BodyForce", "DEFAULT_ADAPTERS", "Dirichlet", "ExactSolution", "Material", "Mesh",
-           "PointLoad", "Probe", "Problem", "Result", "Tolerance", "Traction", "factory_spec",
-           "nodal_values", "problem", "run"]
+__all__ = ["BodyForce", "DEFAULT_ADAPTERS", "Dirichlet", "DynamicsResult", "ExactSolution",
+           "Material", "Mesh", "PointLoad", "Probe", "Problem", "Result", "Tolerance", "Traction",
+           "dynamics", "factory_spec", "nodal_values", "problem", "run"]

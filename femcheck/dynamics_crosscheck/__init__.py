@@ -29,7 +29,9 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Sequence
 
 import pandas as pd
 
@@ -69,29 +71,78 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 TITLE = "Dynamics cross-checks"
 
 
+@dataclass(frozen=True)
+class DynamicsCheck:
+    """One dynamics cross-check: its report page, its tables and its verdict.
+
+    tables: "matrices", "trajectories", "frequencies" (and, for a built-in case,
+    "frequency_limits"), written as CSV by file stem; case: the frequency table's case,
+    named in the JUnit XML.
+    """
+
+    title: str
+    sections: list
+    tables: dict[str, pd.DataFrame]
+    disagreements: int
+    case: str
+
+    @property
+    def passed(self) -> bool:
+        return not self.disagreements
+
+
 def run(args: argparse.Namespace) -> int:
     """Print the matrix, trajectory and frequency tables and write them as a report.
 
     Exit status 1 when a trajectory or a frequency disagrees beyond its tolerance.
     """
-    from femcheck.rendering import Section
-    from femcheck.usage import UsageError, parse_levels, parse_params
+    from femcheck.usage import parse_levels, parse_params, split_list
 
     if getattr(args, "case_file", None) is not None:
         return run_case_file(args)
-    levels = tuple(parse_levels("0,1,2,3" if args.levels is None else args.levels))
-    params = parse_params(args.param)
-    if args.modes < 1:
-        raise UsageError(f"--modes must be at least 1, got {args.modes}")
-    _check_case(args.case, levels[0], params)
-    frameworks = _frameworks(args)
+    check = check_case(args.case, None if args.levels is None else parse_levels(args.levels),
+                       split_list(args.adapters, "--adapters"), args.modes,
+                       parse_params(args.param))
+    return _report_status(check, args.report_dir)
+
+
+def run_case_file(args: argparse.Namespace) -> int:
+    """``femcheck dynamics --case-file FILE``: the file's matrices, trajectories and lowest
+    ``--modes`` natural frequencies at each of its levels, every framework against the
+    oracle; exit status 1 on a disagreement."""
+    from femcheck.usage import parse_levels, split_list
+
+    check = check_case_file(args.case_file,
+                            None if args.levels is None else parse_levels(args.levels),
+                            split_list(args.adapters, "--adapters"), args.modes)
+    return _report_status(check, args.report_dir)
+
+
+def check_case(case: str = "slender_cantilever", levels: Sequence[int] | None = None,
+               adapters: Sequence[str] | None = None, modes: int = 3,
+               params: dict | None = None) -> DynamicsCheck:
+    """The built-in scenes' matrices and trajectories, and the frequency table of ``case``
+    at ``levels`` (default 0, 1, 2, 3; three or more give the Richardson limits).
+
+    adapters: the frameworks besides the oracle (default: every available one that
+    assembles its own matrices). Raises UsageError naming a bad case, parameter, framework
+    or ``modes``.
+    """
+    from femcheck.rendering import Section
+    from femcheck.usage import UsageError
+
+    levels = (0, 1, 2, 3) if levels is None else tuple(levels)
+    params = dict(params or {})
+    if modes < 1:
+        raise UsageError(f"--modes must be at least 1, got {modes}")
+    _check_case(case, levels[0], params)
+    frameworks = select_frameworks(adapters)
     missing = _left_out(frameworks)
     matrices = pd.concat([matrix_comparison(scene.problem, scene.damping or (20.0, 0.35),
                                             frameworks[1:])
                           for scene in (factory() for factory in SCENES.values())])
     trajectories = trajectory_comparison(frameworks=frameworks)
-    frequencies_ = frequency_table(levels, frameworks, args.modes, case=args.case,
-                                   params=params)
+    frequencies_ = frequency_table(levels, frameworks, modes, case=case, params=params)
     limits = frequency_limits(frequencies_)
     verdicts = limits.get("timoshenko_verdict", pd.Series(dtype=object))
     disagreements = int((~trajectories["agrees"]).sum() + (~frequencies_["agrees"]).sum()
@@ -108,41 +159,43 @@ def run(args: argparse.Namespace) -> int:
         Section("Matrices against the oracle's (max-norm relative difference)", [matrix_table]),
         Section("Trajectories (implicit Euler, consistent mass; max over time)",
                 [trajectories.drop(columns=["probe_max", "energy_max"])]),
-        Section(f"Natural frequencies of {args.case} (consistent mass)", [frequencies_]),
+        Section(f"Natural frequencies of {case} (consistent mass)", [frequencies_]),
         Section("Richardson limits of the frequencies against beam theory (Timoshenko: "
                 f"κ = 5/6, within {TIMOSHENKO_BAND:.1%}; Euler–Bernoulli: the slender limit)",
                 [limits] if not limits.empty else ["fewer than three levels: no limit"]),
     ]
-    tables = {"matrices": matrices, "frequency_limits": limits}
-    return _write_report(args, TITLE, sections, tables, trajectories, frequencies_, args.case,
-                         disagreements)
+    tables = {"matrices": matrices, "frequency_limits": limits, "trajectories": trajectories,
+              "frequencies": frequencies_}
+    return DynamicsCheck(TITLE, sections, tables, disagreements, case)
 
 
-def run_case_file(args: argparse.Namespace) -> int:
-    """``femcheck dynamics --case-file FILE``: the file's matrices, trajectories and lowest
-    ``--modes`` natural frequencies at each of its levels, every framework against the
-    oracle; exit status 1 on a disagreement."""
+def check_case_file(path: str | Path, levels: Sequence[int] | None = None,
+                    adapters: Sequence[str] | None = None, modes: int = 3) -> DynamicsCheck:
+    """A case file with a ``[dynamics]`` table (docs/case-files.md) at ``levels`` (default:
+    all of its levels): each framework's matrices, trajectory and lowest ``modes`` natural
+    frequencies against the oracle's (``adapters``: as for ``check_case``). Raises
+    UsageError naming a bad level, key, framework or dt."""
     from femcheck.cases.mesh_file import case_file_levels
     from femcheck.cases.registry import CaseError
     from femcheck.rendering import Section
-    from femcheck.usage import UsageError, parse_levels
+    from femcheck.usage import UsageError
 
     from .scenes import case_file_scene
 
-    path = args.case_file
+    path = Path(path)
     try:
         available = case_file_levels(path)
-        levels = available if args.levels is None else tuple(parse_levels(args.levels))
+        levels = available if levels is None else tuple(levels)
         unknown = sorted(set(levels) - set(available))
         if unknown:
-            raise UsageError(f"--levels {args.levels}: {unknown} not levels of {path} (its "
-                             f"levels: {list(available)})")
+            raise UsageError(f"--levels {','.join(map(str, levels))}: {unknown} not levels "
+                             f"of {path} (its levels: {list(available)})")
         scenes = [case_file_scene(path, level) for level in levels]
     except CaseError as error:
         raise UsageError(str(error)) from None
-    if args.modes < 1:
-        raise UsageError(f"--modes must be at least 1, got {args.modes}")
-    frameworks = _frameworks(args)
+    if modes < 1:
+        raise UsageError(f"--modes must be at least 1, got {modes}")
+    frameworks = select_frameworks(adapters)
     missing = _left_out(frameworks)
     matrices = pd.concat([matrix_comparison(_peak_problem(scene), scene.damping or (20.0, 0.35),
                                             frameworks[1:]).assign(case=scene.name)
@@ -151,7 +204,7 @@ def run_case_file(args: argparse.Namespace) -> int:
         trajectories = trajectory_comparison(tuple(scenes), frameworks)
     except FloatingPointError as error:  # the oracle's own integration diverged: the input
         raise UsageError(f"{path}: dynamics.dt: {error}") from None
-    frequencies_ = frequency_table(levels, frameworks, args.modes, case="mesh_file",
+    frequencies_ = frequency_table(levels, frameworks, modes, case="mesh_file",
                                    params={"path": str(path.resolve()), "time": 0.0})
     disagreements = int((~trajectories["agrees"]).sum() + (~frequencies_["agrees"]).sum())
     first = scenes[0]
@@ -159,7 +212,6 @@ def run_case_file(args: argparse.Namespace) -> int:
              f"nodal fields at each step, through {first.loads_in_time.rank} load "
              "field(s) (femcheck.dynamics_crosscheck.load_basis)"
              if first.loads_in_time is not None else "its loads are constant in time")
-    title = f"{TITLE}: {path.name}"
     sections = [
         Section("", [_verdict(disagreements),
                      f"{first.method}, {first.mass} mass, dt = {first.dt:g}, "
@@ -175,8 +227,8 @@ def run_case_file(args: argparse.Namespace) -> int:
         Section(f"Natural frequencies of {path.name} (consistent mass, each framework's own "
                 "eigen solution)", [frequencies_]),
     ]
-    return _write_report(args, title, sections, {"matrices": matrices}, trajectories,
-                         frequencies_, first.name, disagreements)
+    tables = {"matrices": matrices, "trajectories": trajectories, "frequencies": frequencies_}
+    return DynamicsCheck(f"{TITLE}: {path.name}", sections, tables, disagreements, first.name)
 
 
 def _verdict(disagreements: int):
@@ -188,30 +240,35 @@ def _verdict(disagreements: int):
                    failed=bool(disagreements))
 
 
-def _write_report(args: argparse.Namespace, title: str, sections: list,
-                  tables: dict[str, pd.DataFrame], trajectories: pd.DataFrame,
-                  frequencies_: pd.DataFrame, case: str, disagreements: int) -> int:
-    """Print the page, write it with its CSV tables (``tables`` beside the trajectories and
-    frequencies, by file stem) and junit.xml; the exit status (1 on a disagreement)."""
-    from femcheck.rendering import render_markdown, write_page
+def write_report(check: DynamicsCheck, folder: Path) -> Path:
+    """Write the page (index.md, index.html), its CSV tables by file stem and junit.xml
+    into ``folder``; the path of index.html."""
+    from femcheck.rendering import write_page
+
+    write_page(folder, check.title, check.sections)
+    for stem, table in check.tables.items():
+        table.to_csv(folder / f"{stem}.csv", index=False)
+    write_dynamics_junit(check.tables["trajectories"], check.tables["frequencies"],
+                         folder / "junit.xml", case=check.case)
+    return folder / "index.html"
+
+
+def _report_status(check: DynamicsCheck, report_dir: Path | None) -> int:
+    """The command's end: print the page, write the report; 1 on a disagreement."""
+    from femcheck.rendering import render_markdown
     from femcheck.usage import EXIT_FAIL, EXIT_PASS
 
-    print(render_markdown(title, sections))
-    folder = args.report_dir or Path("reports") / time.strftime("dynamics-%Y%m%d-%H%M%S")
-    write_page(folder, title, sections)
-    tables = {**tables, "trajectories": trajectories, "frequencies": frequencies_}
-    for stem, table in tables.items():
-        table.to_csv(folder / f"{stem}.csv", index=False)
-    write_dynamics_junit(trajectories, frequencies_, folder / "junit.xml", case=case)
-    print(f"\nreport: {folder / 'index.html'}")
-    return EXIT_FAIL if disagreements else EXIT_PASS
+    print(render_markdown(check.title, check.sections))
+    folder = report_dir or Path("reports") / time.strftime("dynamics-%Y%m%d-%H%M%S")
+    print(f"\nreport: {write_report(check, folder)}")
+    return EXIT_PASS if check.passed else EXIT_FAIL
 
 
-def _frameworks(args: argparse.Namespace) -> tuple[str, ...]:
-    """The oracle and the available frameworks (those of --adapters, if given)."""
-    from femcheck.usage import UsageError, split_list
+def select_frameworks(chosen: Sequence[str] | None) -> tuple[str, ...]:
+    """The oracle and the available frameworks (those ``chosen``, if given); UsageError
+    naming a framework that assembles no matrices here."""
+    from femcheck.usage import UsageError
 
-    chosen = split_list(getattr(args, "adapters", None), "--adapters")
     if chosen is not None:
         unknown = sorted(set(chosen) - set(FRAMEWORKS))
         if unknown:
@@ -266,4 +323,5 @@ def _check_case(case: str, level: int, params: dict) -> None:
         raise UsageError(f"--case {case} (level {level}): {error}") from None
 
 
-__all__ = ["add_arguments", "run", "run_case_file", "write_dynamics_junit"]
+__all__ = ["DynamicsCheck", "add_arguments", "check_case", "check_case_file", "run",
+           "run_case_file", "select_frameworks", "write_dynamics_junit", "write_report"]
