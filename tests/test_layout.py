@@ -31,8 +31,11 @@ WRAPS_THE_ORACLE = ("adapters.reference_adapter", "reference")
 UPPER = ("femcheck.work_precision", "femcheck.stress", "femcheck.dynamics_crosscheck",
          "femcheck.rendering", "femcheck.usage", "femcheck.measures", "contracts.dynamic_system",
          "adapters.matrices", "adapters.node_major", "adapters.fenicsx.dynamic_matrices")
-#: the package-level units: the top-level packages, and femcheck's subpackages apart from it
-SUBPACKAGES = ("femcheck.work_precision", "femcheck.stress", "femcheck.dynamics_crosscheck")
+#: the package-level units: the top-level packages, femcheck's subpackages apart from it,
+#: and its entry points from Python (api, which runs the harness and the dynamics
+#: cross-check, and the pytest plugin on top of it: nothing in femcheck imports either)
+SUBPACKAGES = ("femcheck.work_precision", "femcheck.stress", "femcheck.dynamics_crosscheck",
+               "femcheck.api", "femcheck.pytest_plugin")
 
 
 def floor_name(target: str) -> str:
