@@ -61,10 +61,12 @@ def elimination_system(K: sp.spmatrix, f: np.ndarray, dofs: np.ndarray, values: 
 
     The entries are zeroed in K's CSR data and then dropped (with any zero K stored),
     which gives the matrix diag(free)·K·diag(free) + s·diag(constrained) exactly, ~10×
-    faster than forming those products. overwrite_K: do it in K's own arrays (K, a CSR
-    matrix, is then the returned matrix; ``stiffness_product`` recovers K u from it and
-    K's constrained rows), instead of in a copy: the oracle's assembly phase saves a
-    matrix-sized copy that a fresh process would pay to fault in.
+    faster than forming those products. overwrite_K: do it in K's own arrays instead of
+    in a copy (K a CSR matrix; its values are overwritten either way, and it is the
+    returned matrix unless a constrained dof stores no diagonal entry, when a new one with
+    that entry is returned): the oracle's assembly phase saves a matrix-sized copy that a
+    fresh process would pay to fault in. ``stiffness_product`` recovers K u from the
+    result and K's constrained rows.
     """
     if not (overwrite_K and sp.isspmatrix_csr(K)):
         K = sp.csr_matrix(K, copy=True)
